@@ -1,0 +1,1 @@
+"""stressgeo's built-in plugins, registered through the public ``stressgeo`` entry-point group."""

@@ -1,0 +1,117 @@
+"""Base classes of the four kinds of pipeline component that plugins contribute.
+
+A component is a class with a unique ``name`` (what case files write), a ``Params`` pydantic
+model (its keys in the case file, validated with the case: unknown keys and wrong types are
+errors naming the key) and one method doing its stage's job.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:
+    from .fabric import FabricField
+    from .packing import Packing
+    from .problem import Problem
+    from .results import RunResult
+    from .solution import Solution
+
+
+class Params(BaseModel):
+    """Base of component parameter schemas: strict types, no unknown keys."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class NoParams(Params):
+    pass
+
+
+class Context:
+    """What a component may need from the run besides its parameters."""
+
+    def __init__(self, case_dir: Path, packing_loader=None):
+        self.case_dir = Path(case_dir)
+        self._packing_loader = packing_loader
+        self._packing = None
+
+    def resolve(self, path: str | Path) -> Path:
+        """A path from the case file, relative to the case file's folder."""
+        p = Path(path)
+        return p if p.is_absolute() else self.case_dir / p
+
+    @property
+    def packing(self) -> Packing:
+        """The case's packing, loaded on first use (so cases that do not need it never load it)."""
+        if self._packing is None:
+            if self._packing_loader is None:
+                from .errors import CaseError
+
+                raise CaseError("this fabric estimator needs a [packing] section", key="packing")
+            self._packing = self._packing_loader()
+        return self._packing
+
+
+class Component:
+    kind: ClassVar[str]
+    name: ClassVar[str]
+    description: ClassVar[str] = ""
+    Params: ClassVar[type[Params]] = NoParams
+
+    @classmethod
+    def parameter_summary(cls) -> dict[str, str]:
+        """Parameter name -> type and default, for `stressgeo plugins`."""
+        out = {}
+        for key, f in cls.Params.model_fields.items():
+            ann = getattr(f.annotation, "__name__", None) or str(f.annotation)
+            ann = ann.replace("typing.", "")
+            default = "required" if f.is_required() else f"default {f.default!r}"
+            out[f.alias or key] = f"{ann}, {default}"
+        return out
+
+
+class PackingSource(Component):
+    """Reads or makes a packing of grains."""
+
+    kind = "packing"
+
+    def load(self, params: Any, context: Context) -> Packing:
+        raise NotImplementedError
+
+
+class FabricEstimator(Component):
+    """Turns the case's data (expressions or a packing) into a fabric field F(r)."""
+
+    kind = "fabric"
+    #: True when estimate() reads context.packing.
+    needs_packing: ClassVar[bool] = False
+
+    def estimate(self, params: Any, context: Context) -> FabricField:
+        raise NotImplementedError
+
+
+class Backend(Component):
+    """Solves the continuum stress-geometry equation on a problem."""
+
+    kind = "backend"
+    #: domain shapes the backend can mesh
+    shapes: ClassVar[tuple[str, ...]] = ("rectangle",)
+
+    def solve(self, problem: Problem, params: Any) -> Solution:
+        raise NotImplementedError
+
+
+class Reporter(Component):
+    """Writes one output format (the name is what `[output] formats` lists)."""
+
+    kind = "reporter"
+
+    def write(self, result: RunResult, outdir: Path, params: Any) -> list[Path]:
+        raise NotImplementedError
+
+
+KINDS = {"packing": PackingSource, "fabric": FabricEstimator, "backend": Backend,
+         "reporter": Reporter}

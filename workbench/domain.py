@@ -1,0 +1,211 @@
+"""Domains Ω and their boundaries as named parts made of straight and circular pieces.
+
+The boundary is what loads act on (theory.md §5): each piece knows its points, unit tangent
+(counter-clockwise walk, domain on the left) and length, and can locate a point on itself, so
+tractions can be integrated along arc length exactly, whatever the backend's mesh.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Piece(ABC):
+    """A smooth stretch of boundary, parametrised by u in [0, 1] at constant speed."""
+
+    part: str
+
+    @property
+    @abstractmethod
+    def length(self) -> float: ...
+
+    @abstractmethod
+    def point(self, u: np.ndarray) -> np.ndarray:
+        """Points (N, 2) at parameters u (N,)."""
+
+    @abstractmethod
+    def tangent(self, u: np.ndarray) -> np.ndarray:
+        """Unit tangents (N, 2) of the counter-clockwise walk."""
+
+    @abstractmethod
+    def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Parameter u of the nearest point of the piece, and the distance to it."""
+
+    def normal(self, u: np.ndarray) -> np.ndarray:
+        """Outward unit normals n = (τ_y, -τ_x) (theory.md §5)."""
+        t = self.tangent(u)
+        return np.stack([t[:, 1], -t[:, 0]], axis=1)
+
+
+@dataclass(frozen=True)
+class Segment(Piece):
+    start: tuple[float, float]
+    end: tuple[float, float]
+    part: str = "boundary"
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]))
+
+    def point(self, u):
+        u = np.asarray(u, dtype=float)[:, None]
+        return np.asarray(self.start) * (1 - u) + np.asarray(self.end) * u
+
+    def tangent(self, u):
+        d = (np.asarray(self.end) - np.asarray(self.start)) / self.length
+        return np.broadcast_to(d, (np.size(u), 2)).copy()
+
+    def locate(self, points):
+        p0 = np.asarray(self.start)
+        d = np.asarray(self.end) - p0
+        u = np.clip(((points - p0) @ d) / (d @ d), 0.0, 1.0)
+        return u, np.linalg.norm(points - self.point(u), axis=1)
+
+
+@dataclass(frozen=True)
+class Arc(Piece):
+    """A circular arc from angle a0 to a1 (a1 > a0 counter-clockwise, a1 < a0 clockwise)."""
+
+    center: tuple[float, float]
+    radius: float
+    a0: float
+    a1: float
+    part: str = "boundary"
+
+    @property
+    def length(self) -> float:
+        return abs(self.a1 - self.a0) * self.radius
+
+    def angle(self, u):
+        return self.a0 + (self.a1 - self.a0) * np.asarray(u, dtype=float)
+
+    def point(self, u):
+        a = self.angle(u)
+        return np.stack([self.center[0] + self.radius * np.cos(a),
+                         self.center[1] + self.radius * np.sin(a)], axis=1)
+
+    def tangent(self, u):
+        a = self.angle(u)
+        s = np.sign(self.a1 - self.a0)
+        return np.stack([-s * np.sin(a), s * np.cos(a)], axis=1)
+
+    def locate(self, points):
+        rel = points - np.asarray(self.center)
+        a = np.arctan2(rel[:, 1], rel[:, 0])
+        lo, hi = sorted((self.a0, self.a1))
+        a = lo + np.mod(a - lo, 2 * np.pi)  # into [lo, lo + 2π)
+        # beyond the arc's end: clip to whichever end is nearer in angle
+        past = a > hi
+        a = np.where(past & (a - hi > lo + 2 * np.pi - a), lo, np.minimum(a, hi))
+        u = (a - self.a0) / (self.a1 - self.a0)
+        return u, np.linalg.norm(points - self.point(u), axis=1)
+
+
+@dataclass(frozen=True)
+class Domain:
+    """A 2D domain: its shape parameters and its boundary loops (outer first, CCW)."""
+
+    shape: str
+    params: dict
+    loops: tuple[tuple[Piece, ...], ...]
+    holes: tuple[tuple[float, float], ...] = field(default=())
+
+    @property
+    def pieces(self) -> tuple[Piece, ...]:
+        return tuple(p for loop in self.loops for p in loop)
+
+    @property
+    def parts(self) -> list[str]:
+        names: list[str] = []
+        for p in self.pieces:
+            if p.part not in names:
+                names.append(p.part)
+        return names
+
+    def boundary_points(self, per_piece: int = 200) -> np.ndarray:
+        u = np.linspace(0.0, 1.0, per_piece)
+        return np.concatenate([p.point(u) for p in self.pieces])
+
+    @property
+    def bbox(self) -> tuple[float, float, float, float]:
+        pts = self.boundary_points()
+        return (*pts.min(axis=0), *pts.max(axis=0))
+
+    @property
+    def diameter(self) -> float:
+        """Domain scale L: the largest distance between two points of Ω (README, verdict)."""
+        pts = self.boundary_points(100)
+        if self.shape == "rectangle":
+            x0, y0, x1, y1 = self.params["bounds"]
+            return float(np.hypot(x1 - x0, y1 - y0))
+        if self.shape in ("disk", "annulus"):
+            return 2.0 * float(self.params.get("radius", self.params.get("outer")))
+        d = pts[:, None, :] - pts[None, :, :]
+        return float(np.sqrt((d**2).sum(-1)).max())
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """True for points inside Ω (boundary included up to round-off)."""
+        inside = _winding_inside(points, self.loops[0])
+        for loop in self.loops[1:]:
+            inside &= ~_winding_inside(points, loop)
+        return inside
+
+    def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest boundary piece index, its parameter u, and the distance, for each point."""
+        pieces = self.pieces
+        us = np.empty((len(pieces), len(points)))
+        ds = np.empty_like(us)
+        for k, piece in enumerate(pieces):
+            us[k], ds[k] = piece.locate(points)
+        best = np.argmin(ds, axis=0)
+        cols = np.arange(len(points))
+        return best, us[best, cols], ds[best, cols]
+
+
+def _winding_inside(points: np.ndarray, loop: tuple[Piece, ...]) -> np.ndarray:
+    poly = np.concatenate([p.point(np.linspace(0, 1, 64, endpoint=False)) for p in loop])
+    x, y = points[:, 0][:, None], points[:, 1][:, None]
+    x0, y0 = poly[:, 0][None, :], poly[:, 1][None, :]
+    x1, y1 = np.roll(poly[:, 0], -1)[None, :], np.roll(poly[:, 1], -1)[None, :]
+    dy = np.where(y1 == y0, 1.0, y1 - y0)
+    crosses = ((y0 > y) != (y1 > y)) & (x < (x1 - x0) * (y - y0) / dy + x0)
+    return (crosses.sum(axis=1) % 2) == 1
+
+
+def rectangle(bounds) -> Domain:
+    x0, y0, x1, y1 = map(float, bounds)
+    pieces = (
+        Segment((x0, y0), (x1, y0), "bottom"),
+        Segment((x1, y0), (x1, y1), "right"),
+        Segment((x1, y1), (x0, y1), "top"),
+        Segment((x0, y1), (x0, y0), "left"),
+    )
+    return Domain("rectangle", {"bounds": [x0, y0, x1, y1]}, (pieces,))
+
+
+def polygon(vertices) -> Domain:
+    v = [tuple(map(float, p)) for p in vertices]
+    pieces = tuple(Segment(v[k], v[(k + 1) % len(v)], f"edge{k}") for k in range(len(v)))
+    return Domain("polygon", {"vertices": [list(p) for p in v]}, (pieces,))
+
+
+def disk(center, radius) -> Domain:
+    c = tuple(map(float, center))
+    arc = Arc(c, float(radius), 0.0, 2 * np.pi, "boundary")
+    return Domain("disk", {"center": list(c), "radius": float(radius)}, ((arc,),))
+
+
+def annulus(center, inner, outer) -> Domain:
+    c = tuple(map(float, center))
+    outer_arc = Arc(c, float(outer), 0.0, 2 * np.pi, "outer")
+    inner_arc = Arc(c, float(inner), 2 * np.pi, 0.0, "inner")  # clockwise: domain on the left
+    return Domain("annulus", {"center": list(c), "inner": float(inner), "outer": float(outer)},
+                  ((outer_arc,), (inner_arc,)), holes=(c,))
+
+
+def polygon_area(vertices) -> float:
+    v = np.asarray(vertices, dtype=float)
+    return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))

@@ -1,0 +1,160 @@
+"""Boundary data (ψ, ∇ψ on ∂Ω) from the case's loads (theory.md §5).
+
+Tractions t on the counter-clockwise boundary give, by integration along arc length s,
+
+    ∇ψ(s) = ∫_0^s (-t_y, t_x) ds'                     (d(ψ_x)/ds = -t_y, d(ψ_y)/ds = t_x)
+    ψ(s)  = r(s)·∇ψ(s) - ∫_0^s (y t_x - x t_y) ds'      (since d(r·∇ψ)/ds = dψ/ds + x ψ_x' + y ψ_y')
+
+so ψ needs single integrals only. They close around the loop exactly when the net force
+∮ t ds and the net moment ∮ (x t_y - y t_x) ds vanish; otherwise the loads are rejected.
+The integrals are composite Gauss–Legendre with breakpoints at every corner (and wherever a
+load says it jumps), so boundary data is exact to round-off for smooth loads on each piece.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+import sympy as sp
+
+from .domain import Arc, Domain, Piece
+from .errors import LoadingError
+from .expressions import SYMBOLS, ScalarField, X, Y, parse
+
+TractionFn = Callable[[np.ndarray, Piece, np.ndarray], np.ndarray]
+"""(points (N, 2), piece, u (N,)) -> tractions (N, 2)."""
+
+
+class BoundaryData(ABC):
+    """ψ and ∇ψ on the boundary, evaluable at any boundary points."""
+
+    @abstractmethod
+    def evaluate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ψ (N,), ∇ψ (N, 2)) at boundary points (N, 2)."""
+
+
+class ExactBoundaryData(BoundaryData):
+    """Boundary data read off a known ψ (kind = "exact", and uniform stress)."""
+
+    def __init__(self, psi: ScalarField):
+        self.psi = psi
+        self.psi_x = psi.diff("x")
+        self.psi_y = psi.diff("y")
+
+    def evaluate(self, points):
+        x, y = points[:, 0], points[:, 1]
+        return self.psi(x, y), np.stack([self.psi_x(x, y), self.psi_y(x, y)], axis=1)
+
+
+class ExpressionTraction:
+    """Traction (tx, ty) from expressions in x, y, and on arcs also the polar angle theta."""
+
+    def __init__(self, tx: str | float, ty: str | float, curved: bool = False):
+        variables = ("x", "y", "theta") if curved else ("x", "y")
+        syms = (X, Y, SYMBOLS["theta"])
+        self._f = [sp.lambdify(syms, parse(e, variables), modules="numpy") for e in (tx, ty)]
+
+    def __call__(self, points, piece, u):
+        x, y = points[:, 0], points[:, 1]
+        theta = piece.angle(u) if isinstance(piece, Arc) else np.zeros_like(x)
+        return np.stack([np.broadcast_to(np.asarray(f(x, y, theta), float), x.shape)
+                         for f in self._f], axis=1)
+
+
+class TractionBoundaryData(BoundaryData):
+    """Boundary data integrated from tractions on a simply connected domain."""
+
+    GAUSS = 16
+    SUBDIVISIONS = 32
+
+    def __init__(self, domain: Domain, tractions: dict[str, TractionFn],
+                 breakpoints: dict[str, list[float]] | None = None, tol: float = 1e-9):
+        if len(domain.loops) != 1:
+            raise LoadingError(f"tractions on a {domain.shape} (a domain with holes) need the "
+                               "Michell conditions on each hole, which are not implemented; "
+                               "use kind = \"exact\" or a simply connected domain")
+        self.domain = domain
+        self.tractions = tractions
+        self.pieces = domain.loops[0]
+        self._xi, self._wq = np.polynomial.legendre.leggauss(self.GAUSS)
+        self._xi = 0.5 * (self._xi + 1.0)
+        self._wq = 0.5 * self._wq
+        breakpoints = breakpoints or {}
+        self._nodes, self._cum = [], []
+        total = np.zeros(3)
+        scale = 0.0
+        for piece in self.pieces:
+            cuts = np.unique(np.clip([0.0, 1.0, *breakpoints.get(piece.part, [])], 0, 1))
+            nodes = np.unique(np.concatenate([np.linspace(a, b, self.SUBDIVISIONS + 1)
+                                              for a, b in zip(cuts[:-1], cuts[1:], strict=True)]))
+            a, b = nodes[:-1], nodes[1:]
+            q, absq = self._integrate(piece, a, b)
+            cum = total + np.concatenate([[np.zeros(3)], np.cumsum(q, axis=0)])
+            total = cum[-1]
+            scale += absq
+            self._nodes.append(nodes)
+            self._cum.append(cum)
+        self.net_force = np.array([total[1], -total[0]])  # ∮ t ds
+        self.net_moment = -total[2]                        # ∮ (x t_y - y t_x) ds
+        size = max(domain.diameter, 1.0)
+        if np.hypot(*self.net_force) > tol * max(scale, 1e-300) or \
+                abs(self.net_moment) > tol * max(scale, 1e-300) * size:
+            fx, fy = self.net_force
+            raise LoadingError(
+                f"the loads are not in equilibrium: net force (Fx, Fy) = ({fx:.6g}, {fy:.6g}) "
+                f"and net moment about the origin M = {self.net_moment:.6g} (total load "
+                f"∮|t| ds = {scale:.6g}); both must vanish for a stress field to exist "
+                "(theory.md §5)")
+        self.load_scale = scale
+
+    def _integrand(self, piece: Piece, u: np.ndarray) -> np.ndarray:
+        pts = piece.point(u)
+        t = self.tractions[piece.part](pts, piece, u) if piece.part in self.tractions \
+            else np.zeros_like(pts)
+        x, y = pts[:, 0], pts[:, 1]
+        return piece.length * np.stack([-t[:, 1], t[:, 0], y * t[:, 0] - x * t[:, 1]], axis=1), \
+            piece.length * np.hypot(t[:, 0], t[:, 1])
+
+    def _integrate(self, piece: Piece, a: np.ndarray, b: np.ndarray):
+        """Gauss integrals of the integrand over [a_i, b_i] (u-intervals), and of |t|."""
+        u = a[:, None] + (b - a)[:, None] * self._xi[None, :]
+        vals, absv = self._integrand(piece, u.ravel())
+        w = ((b - a)[:, None] * self._wq[None, :]).ravel()
+        q = (vals * w[:, None]).reshape(len(a), self.GAUSS, 3).sum(axis=1)
+        return q, float((absv * w).sum())
+
+    def integrals(self, k: int, u: np.ndarray) -> np.ndarray:
+        """The three running integrals from the walk's start to parameter u on piece k."""
+        nodes, cum = self._nodes[k], self._cum[k]
+        m = np.clip(np.searchsorted(nodes, u, side="right") - 1, 0, len(nodes) - 2)
+        q, _ = self._integrate(self.pieces[k], nodes[m], u)
+        return cum[m] + q
+
+    def evaluate(self, points):
+        points = np.asarray(points, dtype=float)
+        k_of, u_of, dist = self.domain.locate(points)
+        size = max(self.domain.diameter, 1.0)
+        if np.any(dist > 1e-6 * size):
+            worst = points[np.argmax(dist)]
+            raise LoadingError(f"boundary data asked at ({worst[0]:.6g}, {worst[1]:.6g}), which "
+                               f"is {dist.max():.3g} away from the boundary")
+        psi = np.empty(len(points))
+        grad = np.empty((len(points), 2))
+        for k in np.unique(k_of):
+            sel = k_of == k
+            piece = self.pieces[k]
+            # pieces of the global loop list and of loop 0 coincide (one loop)
+            I = self.integrals(k, u_of[sel])
+            g = I[:, :2]
+            r = piece.point(u_of[sel])
+            grad[sel] = g
+            psi[sel] = (r * g).sum(axis=1) - I[:, 2]
+        return psi, grad
+
+
+def uniform_stress_psi(xx: float, yy: float, xy: float) -> ScalarField:
+    """ψ of a uniform stress: σ_xx = ψ_yy, σ_yy = ψ_xx, σ_xy = -ψ_xy (theory.md §1)."""
+    return ScalarField(sp.nsimplify(0) + sp.Float(yy) * X**2 / 2 + sp.Float(xx) * Y**2 / 2
+                       - sp.Float(xy) * X * Y)

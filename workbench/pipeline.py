@@ -1,0 +1,221 @@
+"""Running a case: the stages of the pipeline, each only when the requested outputs need it.
+
+    loading (boundary data) → fabric → verdict → problem → solve → errors → reports
+
+A case without [solver] stops after the verdict; no stage imports a heavy library unless its
+plugin needs it. When a stage fails, what was computed so far (the verdict at least) is
+still reported, with the error, and the run counts as failed.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .case import Case, load_case, traction_tables
+from .checks import l2_errors
+from .components import Context
+from .domain import Domain
+from .errors import FabricError, LoadingError, StressgeoError
+from .expressions import ScalarField, parse
+from .fabric import FabricField
+from .loading import (
+    BoundaryData,
+    ExactBoundaryData,
+    ExpressionTraction,
+    TractionBoundaryData,
+    uniform_stress_psi,
+)
+from .problem import ExactSolution, Problem, manufactured_source
+from .registry import Registry, default_registry
+from .solution import Solution
+from .verdict import Classification, classify, definite_everywhere, sample_points
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced: report numbers and the live fields (for notebooks)."""
+
+    case: Case
+    domain: Domain
+    stages: dict[str, float] = field(default_factory=dict)
+    fabric: FabricField | None = None
+    classification: Classification | None = None
+    problem: Problem | None = None
+    solution: Solution | None = None
+    errors: dict | None = None
+    error: StressgeoError | None = None
+    outputs: list[Path] = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+    def fields(self, points: np.ndarray) -> dict[str, np.ndarray]:
+        """ψ, σ and F at points (N, 2), from whatever the run computed."""
+        pts = np.asarray(points, dtype=float)
+        out: dict[str, np.ndarray] = {}
+        if self.fabric is not None:
+            out.update(self.fabric.evaluate(pts).components)
+        if self.solution is not None:
+            out["psi"] = self.solution.psi(pts)
+            s = self.solution.stress(pts)
+            out.update(sigma_xx=s[:, 0], sigma_yy=s[:, 1], sigma_xy=s[:, 2])
+        return out
+
+    def report(self) -> dict:
+        c = self.case
+        rep: dict = {
+            "stressgeo": __version__,
+            "case": {"name": c.name, "source": c.source},
+            "status": "ok" if self.ok else "failed",
+            "error": None if self.ok else str(self.error),
+            "domain": {"shape": self.domain.shape, **self.domain.params,
+                       "parts": self.domain.parts, "diameter": self.domain.diameter},
+        }
+        if self.classification is not None:
+            rep["verdict"] = self.classification.verdict
+            rep["classification"] = self.classification.numbers
+        if self.fabric is not None:
+            pts, _ = sample_points(self.domain, self.case.model.verdict.samples)
+            rep["fabric"] = {"estimator": c.model.fabric.estimator,
+                             **self.fabric.summary(pts)}
+        if self.solution is not None:
+            s = self.solution
+            rep["solver"] = {"backend": s.backend, "dofs": s.dofs, "residual": s.residual,
+                             "seconds": self.stages.get("solve"),
+                             "params": c.params["solver"].model_dump(), **s.info}
+        if self.errors is not None:
+            rep["errors"] = self.errors
+        rep.update(self.extra)
+        rep["stages"] = dict(self.stages)
+        return rep
+
+
+class Runner:
+    def __init__(self, case: Case, registry: Registry | None = None):
+        self.case = case
+        self.registry = registry or default_registry()
+        self.context = Context(case.base_dir, packing_loader=self._load_packing)
+
+    def _load_packing(self):
+        spec = self.case.model.packing
+        comp = self.registry.get("packing", spec.source)
+        return comp().load(self.case.params["packing"], self.context)
+
+    @contextmanager
+    def stage(self, result: RunResult, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            result.stages[name] = round(time.perf_counter() - t0, 6)
+
+    def boundary_data(self, domain: Domain) -> BoundaryData:
+        loading = self.case.model.loading
+        if loading.kind == "exact":
+            return ExactBoundaryData(ScalarField.parse(loading.psi))
+        if loading.kind == "uniform":
+            s = loading.stress
+            return ExactBoundaryData(uniform_stress_psi(s.xx, s.yy, s.xy))
+        curved = {p.part for p in domain.pieces if not hasattr(p, "end")}
+        tractions = {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
+                     for part, t in traction_tables(self.case).items()}
+        return TractionBoundaryData(domain, tractions)
+
+    def problem(self, domain: Domain, fabric: FabricField, boundary: BoundaryData) -> Problem:
+        loading = self.case.model.loading
+        exact = None
+        if loading.kind == "exact":
+            exact = ExactSolution(ScalarField.parse(loading.psi))
+        elif loading.kind == "uniform":
+            s = loading.stress
+            exact = ExactSolution(uniform_stress_psi(s.xx, s.yy, s.xy))
+        source = None
+        if loading.source is not None:
+            source = ScalarField(parse(loading.source))
+        elif loading.kind == "exact":
+            F = fabric.symbolic()
+            if F is None:
+                raise LoadingError(
+                    f"{self.case.source}: [loading] source: the fabric estimator "
+                    f"{self.case.model.fabric.estimator!r} has no symbolic form, so the "
+                    "manufactured source cannot be derived; give source = \"...\"")
+            f = manufactured_source(exact.psi.expr, F)
+            source = ScalarField(f) if f != 0 else None
+        return Problem(domain, fabric, boundary, source, exact)
+
+    def run(self, out: str | Path | None = None, write: bool = True) -> RunResult:
+        case = self.case
+        result = RunResult(case=case, domain=case.domain())
+        m = case.model
+        try:
+            boundary = None
+            if m.solver is not None:
+                with self.stage(result, "loading"):
+                    boundary = self.boundary_data(result.domain)
+            with self.stage(result, "fabric"):
+                est = self.registry.get("fabric", m.fabric.estimator)()
+                result.fabric = est.estimate(case.params["fabric"], self.context)
+            with self.stage(result, "verdict"):
+                v = m.verdict
+                result.classification = classify(
+                    result.fabric, result.domain, area_threshold=v.area_threshold,
+                    coarse_graining_scale=v.coarse_graining_scale, samples=v.samples)
+            if m.solver is not None:
+                if not definite_everywhere(result.classification):
+                    ps = result.classification.numbers["principal_symbol"]
+                    raise FabricError(
+                        f"{case.source}: [solver] refused: the fabric is not positive definite "
+                        f"everywhere (negative eigenvalue on {ps['negative_area_fraction']:.1%}"
+                        f", zero on {ps['degenerate_area_fraction']:.1%} of the domain, min "
+                        f"eigenvalue {ps['min_eigenvalue']:.4g}), so the boundary-value problem "
+                        "is ill-posed there (theory.md §6); the verdict is reported")
+                with self.stage(result, "problem"):
+                    result.problem = self.problem(result.domain, result.fabric, boundary)
+                with self.stage(result, "solve"):
+                    backend = self.registry.get("backend", m.solver.backend)()
+                    result.solution = backend.solve(result.problem, case.params["solver"])
+                if result.problem.exact is not None:
+                    with self.stage(result, "errors"):
+                        result.errors = l2_errors(result.problem.exact, result.solution)
+        except StressgeoError as exc:
+            result.error = exc
+        if write:
+            self.write_reports(result, case.output_dir(out))
+        return result
+
+    def write_reports(self, result: RunResult, outdir: Path) -> None:
+        formats = list(self.case.model.output.formats)
+        if not result.ok and "json" not in formats:
+            formats.append("json")  # a failed run always says why
+        # json last, so its stage timings include the other reporters
+        formats.sort(key=lambda f: f == "json")
+        for fmt in formats:
+            reporter = self.registry.get("reporter", fmt)()
+            t0 = time.perf_counter()
+            try:
+                result.outputs += reporter.write(result, outdir, None)
+            except StressgeoError as exc:
+                result.error = result.error or exc
+            result.stages[f"report:{fmt}"] = round(time.perf_counter() - t0, 6)
+
+
+def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
+             write: bool = True) -> RunResult:
+    """Load (if needed) and run a case; the Python API behind `stressgeo run`."""
+    if not isinstance(case, Case):
+        case = load_case(case)
+    return Runner(case).run(out=out, write=write)
+
+
+def check_case(case: Case) -> None:
+    """Validation beyond the schema that is cheap: the loads' equilibrium."""
+    if case.model.loading is not None and case.model.loading.kind == "traction":
+        Runner(case).boundary_data(case.domain())
