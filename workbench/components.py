@@ -78,6 +78,11 @@ class PackingSource(Component):
 
     kind = "packing"
 
+    @classmethod
+    def can_open(cls, path: Path) -> bool:
+        """True when this source recognises the file's content (used by source = "auto")."""
+        return False
+
     def load(self, params: Any, context: Context) -> Packing:
         raise NotImplementedError
 
