@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError, model_validator
 
 from . import domain as domains
 from .errors import CaseError, ExpressionError, format_key
@@ -22,7 +22,10 @@ from .expressions import parse as parse_expression
 from .registry import KIND_TITLES, Registry, default_registry
 
 
-def _check_expression(value: str | float) -> str | float:
+def _check_expression(value: Any) -> str | float:
+    if isinstance(value, bool) or not isinstance(value, str | int | float):
+        raise ValueError(f"expected an expression string or a number "
+                         f"(got {type(value).__name__} {value!r})")
     try:
         parse_expression(value)
     except ExpressionError as exc:
@@ -31,7 +34,7 @@ def _check_expression(value: str | float) -> str | float:
 
 
 #: A case-file expression in x and y (a string, or a plain number); parsed, never evaluated.
-Expression = Annotated[str | float, AfterValidator(_check_expression)]
+Expression = Annotated[str | float, PlainValidator(_check_expression)]
 
 
 class Section(BaseModel):

@@ -16,7 +16,7 @@ def _cmd_run(args) -> int:
     case = load_case(args.case)
     check_case(case)
     result = Runner(case).run(out=args.out)
-    outdir = case.output_dir(args.out)
+    outdir = case.output_dir(args.out).resolve()
     verdict = result.classification.verdict if result.classification else "none"
     line = f"{case.name}: verdict {verdict}"
     if result.solution is not None:

@@ -101,7 +101,7 @@ class TractionBoundaryData(BoundaryData):
         size = max(domain.diameter, 1.0)
         if np.hypot(*self.net_force) > tol * max(scale, 1e-300) or \
                 abs(self.net_moment) > tol * max(scale, 1e-300) * size:
-            fx, fy = self.net_force
+            fx, fy = (0.0 if abs(v) <= tol * scale else float(v) for v in self.net_force)
             raise LoadingError(
                 f"the loads are not in equilibrium: net force (Fx, Fy) = ({fx:.6g}, {fy:.6g}) "
                 f"and net moment about the origin M = {self.net_moment:.6g} (total load "

@@ -1,0 +1,1 @@
+"""Meshing of workbench domains (gmsh); imported only by backends that need a mesh."""

@@ -1,0 +1,61 @@
+"""Finite-difference backend against exact solutions (theory.md §4)."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from workbench import load_case, run_case
+from workbench.errors import SolverError
+
+from .conftest import read_case
+
+
+def orders(errors, hs):
+    e, h = np.asarray(errors), np.asarray(hs)
+    return np.log(e[:-1] / e[1:]) / np.log(h[:-1] / h[1:])
+
+
+def test_manufactured_solution_converges_at_second_order(mms_case):
+    """Variable anisotropic fabric, non-polynomial ψ, 2×1 rectangle, three refinements."""
+    hs = [0.1, 0.05, 0.025]
+    psi_err, sig_err = [], []
+    for h in hs:
+        case = copy.deepcopy(mms_case)
+        case["solver"]["h"] = h
+        res = run_case(load_case(case), write=False)
+        assert res.ok, res.error
+        assert res.solution.residual < 1e-10
+        psi_err.append(res.errors["psi_l2_rel"])
+        sig_err.append(res.errors["sigma_l2_rel"])
+    print("fd MMS: h", hs, "psi", psi_err, "sigma", sig_err)
+    assert np.all(orders(psi_err, hs) >= 1.8)
+    assert np.all(orders(sig_err, hs) >= 1.8)
+    assert sig_err[-1] < 1e-4
+
+
+@pytest.mark.parametrize("name", ["uniform-compression.toml", "traction-uniform.toml"])
+def test_uniform_load_gives_uniform_stress_to_round_off(name):
+    res = run_case(load_case(read_case(name)), write=False)
+    assert res.ok, res.error
+    q = res.solution.quadrature()
+    np.testing.assert_allclose(q.stress, np.tile([1.0, 2.0, 0.3], (len(q.stress), 1)),
+                               atol=1e-10)
+
+
+def test_stress_evaluable_anywhere(mms_case):
+    res = run_case(load_case(mms_case), write=False)
+    pts = np.array([[0.33, 0.41], [1.7, 0.9], [1.0, 0.5]])
+    exact = res.problem.exact.stress(pts)
+    got = res.solution.stress(pts)
+    assert np.abs(got - exact).max() < 5e-3 * np.abs(exact).max()
+    np.testing.assert_allclose(res.solution.psi(pts),
+                               res.problem.exact.psi(pts[:, 0], pts[:, 1]), rtol=1e-4)
+
+
+def test_unreachable_residual_is_a_solver_error(mms_case):
+    mms_case["solver"]["residual_tol"] = 1e-30
+    res = run_case(load_case(mms_case), write=False)
+    assert isinstance(res.error, SolverError)
+    assert "did not converge" in str(res.error) and "residual_tol" in str(res.error)
+    assert res.classification.verdict == "elliptic"  # the verdict survives the failure
