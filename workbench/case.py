@@ -163,6 +163,19 @@ class VerdictSpec(Section):
     samples: int = Field(default=80, ge=8, le=2000)
 
 
+class ProbeSpec(Section):
+    """Point-load response probe (theory.md §6 level 3) on a rectangular layer."""
+
+    side: Literal["top", "bottom", "left", "right"] = "top"
+    width: float = Field(gt=0)
+    force: float = Field(default=1.0, gt=0)
+    #: patch centre as a fraction of the loaded side (0.5: the middle)
+    position: float = Field(default=0.5, gt=0, lt=1)
+    #: depths below the loaded side; default 9 depths from 0.1 to 0.5 of the thickness
+    depths: list[float] | None = None
+    samples: int = Field(default=801, ge=51, le=100_000)
+
+
 class OutputSpec(Section):
     dir: str | None = None
     formats: list[str] = ["json"]
@@ -177,10 +190,30 @@ class CaseModel(Section):
     verdict: VerdictSpec = VerdictSpec()
     output: OutputSpec = OutputSpec()
     packing: PackingSpec | None = None
+    probe: ProbeSpec | None = None
 
     @model_validator(mode="after")
     def _solver_needs_loading(self):
-        if self.solver is not None and self.loading is None:
+        if self.probe is not None:
+            if self.loading is not None:
+                raise ValueError("[probe] makes its own loads (a patch and its reaction); "
+                                 "remove the [loading] section")
+            if self.solver is None:
+                raise ValueError("[probe] needs a [solver] section (the response is solved)")
+            if self.domain.shape != "rectangle":
+                raise ValueError(f"[probe] needs shape = \"rectangle\" (a layer), not "
+                                 f"{self.domain.shape!r}")
+            x0, y0, x1, y1 = self.domain.bounds
+            along, thick = ((x1 - x0, y1 - y0) if self.probe.side in ("top", "bottom")
+                            else (y1 - y0, x1 - x0))
+            p = self.probe
+            if min(p.position, 1 - p.position) * along < 0.5 * p.width:
+                raise ValueError(f"[probe] width = {p.width} at position = {p.position} does "
+                                 f"not fit on the {p.side} side (length {along:g})")
+            if p.depths is not None and not all(0 < d < thick for d in p.depths):
+                raise ValueError(f"[probe] depths must lie strictly between 0 and the layer "
+                                 f"thickness {thick:g}, got {p.depths}")
+        elif self.solver is not None and self.loading is None:
             raise ValueError("a [solver] section needs a [loading] section (what loads the domain)")
         return self
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from . import probe as probes
 from .case import Case, load_case, traction_tables
 from .checks import l2_errors
 from .components import Context
@@ -34,7 +35,7 @@ from .loading import (
 from .problem import ExactSolution, Problem, manufactured_source
 from .registry import Registry, default_registry
 from .solution import Solution
-from .verdict import Classification, classify, definite_everywhere, sample_points
+from .verdict import Classification, classify, definite_everywhere, sample_points, with_response
 
 
 @dataclass
@@ -117,7 +118,13 @@ class Runner:
         finally:
             result.stages[name] = round(time.perf_counter() - t0, 6)
 
+    def probe_geometry(self, domain: Domain) -> probes.ProbeGeometry:
+        p = self.case.model.probe
+        return probes.geometry(domain, p.side, p.width, p.force, p.position)
+
     def boundary_data(self, domain: Domain) -> BoundaryData:
+        if self.case.model.probe is not None:
+            return probes.boundary_data(domain, self.probe_geometry(domain))
         loading = self.case.model.loading
         if loading.kind == "exact":
             return ExactBoundaryData(ScalarField.parse(loading.psi))
@@ -132,6 +139,8 @@ class Runner:
     def problem(self, domain: Domain, fabric: FabricField, boundary: BoundaryData) -> Problem:
         loading = self.case.model.loading
         exact = None
+        if loading is None:  # the probe's loads
+            return Problem(domain, fabric, boundary)
         if loading.kind == "exact":
             exact = ExactSolution(ScalarField.parse(loading.psi))
         elif loading.kind == "uniform":
@@ -185,6 +194,14 @@ class Runner:
                 if result.problem.exact is not None:
                     with self.stage(result, "errors"):
                         result.errors = l2_errors(result.problem.exact, result.solution)
+                if m.probe is not None:
+                    with self.stage(result, "response"):
+                        g = self.probe_geometry(result.domain)
+                        response = probes.analyse(result.solution.stress, g,
+                                                  m.probe.depths or probes.default_depths(g),
+                                                  samples=m.probe.samples)
+                        result.classification = with_response(result.classification,
+                                                              response)
         except StressgeoError as exc:
             result.error = exc
         if write:

@@ -121,3 +121,25 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
 def definite_everywhere(classification: Classification) -> bool:
     ps = classification.numbers["principal_symbol"]
     return ps["negative_area_fraction"] == 0 and ps["degenerate_area_fraction"] == 0
+
+
+def with_response(c: Classification, response: dict) -> Classification:
+    """Add level 3 (the point-load response) to a classification: rays whose width grows
+    slower than their offset make the verdict hyperbolic (theory.md §6)."""
+    numbers = {**c.numbers, "response": response}
+    reasons = list(c.numbers["reasons"])
+    verdict = c.verdict
+    if response["indicates"] == "hyperbolic":
+        if verdict == "elliptic":
+            reasons = []
+        verdict = "hyperbolic"
+        reasons.append(f"point-load response: rays with offset exponent "
+                       f"{response['offset_exponent']:.2f} and width exponent "
+                       f"{response['width_exponent']:.2f} < 1 (w/x_p falls with depth)")
+    else:
+        we = response["width_exponent"]
+        reasons.append(f"point-load response: {response['peaks_median']:.0f} peak(s), width "
+                       f"exponent {we:.2f} (w ∝ z, elastic-like)" if we is not None else
+                       "point-load response: no measurable peak width")
+    numbers["reasons"] = reasons
+    return Classification(verdict, numbers)
