@@ -59,3 +59,25 @@ def test_unreachable_residual_is_a_solver_error(mms_case):
     assert isinstance(res.error, SolverError)
     assert "did not converge" in str(res.error) and "residual_tol" in str(res.error)
     assert res.classification.verdict == "elliptic"  # the verdict survives the failure
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1e8])
+def test_fabric_magnitude_does_not_change_the_answer(mms_case, scale):
+    """Δ(cF:∇∇ψ) = c f has the same ψ for every c > 0: a stability check of the row scaling."""
+    mms_case["solver"]["h"] = 0.05
+    ref = run_case(load_case(mms_case), write=False).errors
+    mms_case["fabric"] = {"estimator": "expression", "Fxx": f"{scale}*(1 + 0.3*x)",
+                          "Fxy": f"{scale}*0.1*sin(y)", "Fyy": f"{scale}*0.6"}
+    res = run_case(load_case(mms_case), write=False)
+    assert res.ok, res.error
+    assert res.errors["sigma_l2_rel"] == pytest.approx(ref["sigma_l2_rel"], rel=1e-6)
+
+
+@pytest.mark.parametrize("ratio", [1e-2, 1e-4, 1e-6])
+def test_near_degenerate_anisotropy_stays_accurate(mms_case, ratio):
+    """λmin/λmax down to 1e-6: the error stays at the isotropic level (no loss to round-off)."""
+    mms_case["solver"]["h"] = 0.05
+    mms_case["fabric"] = {"estimator": "expression", "Fxx": "1 + 0.3*x", "Fyy": f"{ratio}"}
+    res = run_case(load_case(mms_case), write=False)
+    assert res.ok and res.solution.residual < 1e-12
+    assert res.errors["sigma_l2_rel"] < 2e-4

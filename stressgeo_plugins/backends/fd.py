@@ -132,7 +132,7 @@ class FiniteDifferenceBackend(Backend):
         I, J = g.nodes()
         pts = g.points(I, J)
         fab = problem.fabric.evaluate(pts)
-        lmin, _ = eigenvalues(fab.F)
+        lmin, lmax = eigenvalues(fab.F)
         if np.any(lmin <= 0):
             k = int(np.argmin(lmin))
             raise FabricError(f"fd: the fabric is not positive definite at ({pts[k, 0]:.4g}, "
@@ -141,7 +141,9 @@ class FiniteDifferenceBackend(Backend):
         Fxx, Fxy, Fyy = fab.F[:, 0, 0], fab.F[:, 0, 1], fab.F[:, 1, 1]
         W = sps.diags(Fxx) @ dxx + sps.diags(2 * Fxy) @ dxy + sps.diags(Fyy) @ dyy
 
-        scale4 = min(g.hx, g.hy) ** 4
+        # interior rows scaled to O(1) like the boundary rows: h⁴ / |F| (a fabric of any
+        # magnitude gives the same ψ, and the residual test stays meaningful)
+        scale4 = min(g.hx, g.hy) ** 4 / float(lmax.max())
         Ii, Ji = g.nodes(1, nx - 1, 1, ny - 1)
         hx2, hy2 = g.hx**2, g.hy**2
         lap = stencil(Ii, Ji, [(1, 0, 1 / hx2), (-1, 0, 1 / hx2), (0, 1, 1 / hy2),
