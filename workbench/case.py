@@ -22,19 +22,24 @@ from .expressions import parse as parse_expression
 from .registry import KIND_TITLES, Registry, default_registry
 
 
-def _check_expression(value: Any) -> str | float:
-    if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise ValueError(f"expected an expression string or a number "
-                         f"(got {type(value).__name__} {value!r})")
-    try:
-        parse_expression(value)
-    except ExpressionError as exc:
-        raise ValueError(str(exc)) from None
-    return value
+def _expression_checker(variables: tuple[str, ...]):
+    def check(value: Any) -> str | float:
+        if isinstance(value, bool) or not isinstance(value, str | int | float):
+            raise ValueError(f"expected an expression string or a number "
+                             f"(got {type(value).__name__} {value!r})")
+        try:
+            parse_expression(value, variables)
+        except ExpressionError as exc:
+            raise ValueError(str(exc)) from None
+        return value
+    return check
 
 
 #: A case-file expression in x and y (a string, or a plain number); parsed, never evaluated.
-Expression = Annotated[str | float, PlainValidator(_check_expression)]
+Expression = Annotated[str | float, PlainValidator(_expression_checker(("x", "y")))]
+#: A traction expression: x, y, and on curved boundary parts the polar angle theta.
+PolarExpression = Annotated[str | float,
+                            PlainValidator(_expression_checker(("x", "y", "theta")))]
 
 
 class Section(BaseModel):
@@ -119,8 +124,8 @@ class StressSpec(Section):
 
 
 class TractionSpec(Section):
-    tx: Expression = 0.0
-    ty: Expression = 0.0
+    tx: PolarExpression = 0.0
+    ty: PolarExpression = 0.0
 
 
 class LoadingSpec(BaseModel):
@@ -227,6 +232,7 @@ class Case:
     base_dir: Path
     params: dict[str, Any] = field(default_factory=dict)  # section name -> plugin Params
     raw: dict = field(default_factory=dict)
+    _file_domain: domains.Domain | None = field(default=None, repr=False)
 
     @property
     def name(self) -> str:
@@ -250,8 +256,13 @@ class Case:
         if d.shape == "annulus":
             return domains.annulus(d.center, d.inner, d.outer)
         path = Path(d.file)
-        return domains.Domain("file", {"file": str(path if path.is_absolute()
-                                                   else self.base_dir / path)}, ())
+        if self._file_domain is None:
+            try:
+                self._file_domain = domains.from_file(path if path.is_absolute()
+                                                      else self.base_dir / path)
+            except CaseError as exc:
+                raise CaseError(exc.detail, source=self.source, key=exc.key) from None
+        return self._file_domain
 
 
 def _allowed_keys(model: type[BaseModel], loc: tuple) -> list[str] | None:
@@ -363,7 +374,7 @@ def _validate_tractions(case: Case) -> None:
     loading = case.model.loading
     if loading is None or loading.kind != "traction":
         return
-    parts = case.domain().parts if case.model.domain.shape != "file" else None
+    parts = case.domain().parts
     for part, table in loading.tractions.items():
         if parts is not None and part not in parts:
             raise CaseError(f"unknown boundary part {part!r}; the {case.model.domain.shape} has "
@@ -373,10 +384,20 @@ def _validate_tractions(case: Case) -> None:
             raise CaseError(f"expected a table with tx and ty, got {table!r}",
                             source=case.source, key=f"loading.{part}")
         try:
-            TractionSpec.model_validate(table)
+            spec = TractionSpec.model_validate(table)
         except ValidationError as exc:
             msg, _ = _errors_to_message(exc, TractionSpec, ("loading", part))
             raise CaseError(msg, source=case.source) from None
+        curved = parts is not None and any(isinstance(p, domains.Arc)
+                                           for p in case.domain().pieces if p.part == part)
+        for key in ("tx", "ty"):
+            uses_theta = "theta" in {str(s) for s in
+                                     parse_expression(getattr(spec, key),
+                                                      ("x", "y", "theta")).free_symbols}
+            if uses_theta and not curved:
+                raise CaseError(f"theta (the polar angle) applies only to curved boundary "
+                                f"parts; {part!r} is straight", source=case.source,
+                                key=f"loading.{part}.{key}")
 
 
 def traction_tables(case: Case) -> dict[str, TractionSpec]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +35,10 @@ class Piece(ABC):
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Parameter u of the nearest point of the piece, and the distance to it."""
 
+    def vertices(self, arc_points: int) -> np.ndarray:
+        """Polygon vertices from the start of the piece, up to (not including) its end."""
+        return self.point(np.linspace(0.0, 1.0, arc_points, endpoint=False))
+
     def normal(self, u: np.ndarray) -> np.ndarray:
         """Outward unit normals n = (τ_y, -τ_x) (theory.md §5)."""
         t = self.tangent(u)
@@ -57,6 +62,9 @@ class Segment(Piece):
     def tangent(self, u):
         d = (np.asarray(self.end) - np.asarray(self.start)) / self.length
         return np.broadcast_to(d, (np.size(u), 2)).copy()
+
+    def vertices(self, arc_points: int) -> np.ndarray:
+        return np.asarray([self.start], dtype=float)
 
     def locate(self, points):
         p0 = np.asarray(self.start)
@@ -137,20 +145,27 @@ class Domain:
     @property
     def diameter(self) -> float:
         """Domain scale L: the largest distance between two points of Ω (README, verdict)."""
-        pts = self.boundary_points(100)
         if self.shape == "rectangle":
             x0, y0, x1, y1 = self.params["bounds"]
             return float(np.hypot(x1 - x0, y1 - y0))
         if self.shape in ("disk", "annulus"):
             return 2.0 * float(self.params.get("radius", self.params.get("outer")))
-        d = pts[:, None, :] - pts[None, :, :]
+        from scipy.spatial import ConvexHull
+
+        pts = self.outline(0)
+        hull = pts[ConvexHull(pts).vertices]
+        d = hull[:, None, :] - hull[None, :, :]
         return float(np.sqrt((d**2).sum(-1)).max())
+
+    def outline(self, loop: int, arc_points: int = 256) -> np.ndarray:
+        """The loop as a closed polygon (vertices; arcs sampled finely)."""
+        return np.concatenate([p.vertices(arc_points) for p in self.loops[loop]])
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """True for points inside Ω (boundary included up to round-off)."""
-        inside = _winding_inside(points, self.loops[0])
-        for loop in self.loops[1:]:
-            inside &= ~_winding_inside(points, loop)
+        inside = _inside_polygon(points, self.outline(0))
+        for k in range(1, len(self.loops)):
+            inside &= ~_inside_polygon(points, self.outline(k))
         return inside
 
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,14 +180,17 @@ class Domain:
         return best, us[best, cols], ds[best, cols]
 
 
-def _winding_inside(points: np.ndarray, loop: tuple[Piece, ...]) -> np.ndarray:
-    poly = np.concatenate([p.point(np.linspace(0, 1, 64, endpoint=False)) for p in loop])
-    x, y = points[:, 0][:, None], points[:, 1][:, None]
+def _inside_polygon(points: np.ndarray, poly: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """Even-odd ray casting, in chunks of points so memory stays bounded."""
     x0, y0 = poly[:, 0][None, :], poly[:, 1][None, :]
     x1, y1 = np.roll(poly[:, 0], -1)[None, :], np.roll(poly[:, 1], -1)[None, :]
     dy = np.where(y1 == y0, 1.0, y1 - y0)
-    crosses = ((y0 > y) != (y1 > y)) & (x < (x1 - x0) * (y - y0) / dy + x0)
-    return (crosses.sum(axis=1) % 2) == 1
+    out = np.empty(len(points), dtype=bool)
+    for a in range(0, len(points), chunk):
+        x, y = points[a:a + chunk, 0][:, None], points[a:a + chunk, 1][:, None]
+        crosses = ((y0 > y) != (y1 > y)) & (x < (x1 - x0) * (y - y0) / dy + x0)
+        out[a:a + chunk] = (crosses.sum(axis=1) % 2) == 1
+    return out
 
 
 def rectangle(bounds) -> Domain:
@@ -209,3 +227,122 @@ def annulus(center, inner, outer) -> Domain:
 def polygon_area(vertices) -> float:
     v = np.asarray(vertices, dtype=float)
     return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+
+
+def from_file(path: str | Path) -> Domain:
+    """A domain read from a mesh file: its boundary edges, named by their physical groups.
+
+    Any format meshio reads works (gmsh .msh with physical groups names the parts, otherwise
+    the boundary is one part, "boundary"); a gmsh .geo script is meshed along its boundary
+    curves first (gmsh, imported only here). Edges are chained into loops: the largest is the
+    outer boundary (counter-clockwise), the others holes (clockwise).
+    """
+    import meshio
+
+    from .errors import CaseError
+
+    path = Path(path)
+    if not path.exists():
+        raise CaseError(f"domain file {str(path)!r} does not exist", key="domain.file")
+    if path.suffix == ".geo":
+        mesh = _mesh_geo_boundary(path)
+    else:
+        try:
+            mesh = meshio.read(path)
+        except Exception as exc:  # meshio raises many types for unreadable files
+            raise CaseError(f"cannot read domain file {str(path)!r}: {exc}",
+                            key="domain.file") from None
+    pts = np.asarray(mesh.points[:, :2], dtype=float)
+    names = {int(v[0]): k for k, v in (mesh.field_data or {}).items() if int(v[1]) == 1}
+    edges, tags = _boundary_edges(mesh)
+    if len(edges) == 0:
+        raise CaseError(f"domain file {str(path)!r} has no boundary edges (line cells or "
+                        "triangles)", key="domain.file")
+    loops = []
+    for loop_edges in _chain(edges):
+        idx = np.array([edges[k][0] if fwd else edges[k][1] for k, fwd in loop_edges])
+        loops.append((idx, [tags[k] for k, _ in loop_edges]))
+    areas = [polygon_area(pts[idx]) for idx, _ in loops]
+    order = np.argsort(np.abs(areas))[::-1]
+    out = []
+    for rank, k in enumerate(order):
+        idx, ltags = loops[k]
+        ccw = areas[k] > 0
+        if (rank == 0) != ccw:  # outer CCW, holes CW
+            idx, ltags = idx[::-1], ltags[::-1]
+            idx = np.roll(idx, 1)
+        nxt = np.roll(idx, -1)
+        out.append(tuple(Segment(tuple(pts[a]), tuple(pts[b]), names.get(t, "boundary")
+                                 if t is not None else "boundary")
+                         for a, b, t in zip(idx, nxt, ltags, strict=True)))
+    return Domain("file", {"file": str(path)}, tuple(out))
+
+
+def _mesh_geo_boundary(path: Path):
+    import tempfile
+
+    import gmsh
+    import meshio
+
+    gmsh.initialize(["-noenv"])
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.open(str(path))
+        x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(-1, -1)
+        gmsh.option.setNumber("Mesh.MeshSizeMax", max(x1 - x0, y1 - y0) / 2000)
+        gmsh.model.mesh.generate(1)
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "boundary.msh"
+            gmsh.option.setNumber("Mesh.SaveAll", 0)
+            gmsh.write(str(out))
+            return meshio.read(out)
+    finally:
+        gmsh.finalize()
+
+
+def _boundary_edges(mesh) -> tuple[np.ndarray, list]:
+    """Boundary edges and their physical tags (None where untagged)."""
+    lines = [(k, b.data) for k, b in enumerate(mesh.cells) if b.type == "line"]
+    phys = mesh.cell_data.get("gmsh:physical")
+    if lines:
+        edges = np.concatenate([d for _, d in lines])
+        tags = (np.concatenate([phys[k] for k, _ in lines]).tolist() if phys is not None
+                else [None] * len(edges))
+        return edges, tags
+    tris = [b.data for b in mesh.cells if b.type == "triangle"]
+    if not tris:
+        return np.zeros((0, 2), dtype=int), []
+    t = np.concatenate(tris)
+    e = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(e, axis=0, return_counts=True)
+    edges = uniq[count == 1]
+    return edges, [None] * len(edges)
+
+
+def _chain(edges: np.ndarray) -> list[list[tuple[int, bool]]]:
+    """Chain undirected edges into closed loops: lists of (edge index, forward?)."""
+    from collections import defaultdict
+
+    at = defaultdict(list)
+    for k, (a, b) in enumerate(edges):
+        at[int(a)].append(k)
+        at[int(b)].append(k)
+    used = np.zeros(len(edges), dtype=bool)
+    loops = []
+    for start in range(len(edges)):
+        if used[start]:
+            continue
+        loop, k, node = [], start, int(edges[start][1])
+        used[k] = True
+        loop.append((k, True))
+        while node != int(edges[start][0]):
+            nxt = [e for e in at[node] if not used[e]]
+            if not nxt:
+                break
+            k = nxt[0]
+            used[k] = True
+            fwd = int(edges[k][0]) == node
+            loop.append((k, fwd))
+            node = int(edges[k][1]) if fwd else int(edges[k][0])
+        loops.append(loop)
+    return loops

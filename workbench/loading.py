@@ -48,26 +48,67 @@ class ExactBoundaryData(BoundaryData):
         return self.psi(x, y), np.stack([self.psi_x(x, y), self.psi_y(x, y)], axis=1)
 
 
+def _switch_arguments(expr: sp.Expr) -> list[sp.Expr]:
+    """Arguments whose sign change makes the expression jump or kink (heaviside, abs, sign,
+    min, max): where a load has a breakpoint that the quadrature must respect."""
+    out = []
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.Heaviside | sp.Abs | sp.sign):
+            out.append(node.args[0])
+        elif isinstance(node, sp.Min | sp.Max):
+            a = node.args
+            out += [a[i] - a[j] for i in range(len(a)) for j in range(i + 1, len(a))]
+    return out
+
+
 class ExpressionTraction:
     """Traction (tx, ty) from expressions in x, y, and on arcs also the polar angle theta."""
+
+    SCAN = 4096  # samples per piece when looking for breakpoints
 
     def __init__(self, tx: str | float, ty: str | float, curved: bool = False):
         variables = ("x", "y", "theta") if curved else ("x", "y")
         syms = (X, Y, SYMBOLS["theta"])
-        self._f = [sp.lambdify(syms, parse(e, variables), modules="numpy") for e in (tx, ty)]
+        exprs = [parse(e, variables) for e in (tx, ty)]
+        self._f = [sp.lambdify(syms, e, modules="numpy") for e in exprs]
+        self._switches = [sp.lambdify(syms, a, modules="numpy")
+                          for e in exprs for a in _switch_arguments(e)]
 
-    def __call__(self, points, piece, u):
+    @staticmethod
+    def _call(f, points, piece, u):
         x, y = points[:, 0], points[:, 1]
         theta = piece.angle(u) if isinstance(piece, Arc) else np.zeros_like(x)
-        return np.stack([np.broadcast_to(np.asarray(f(x, y, theta), float), x.shape)
-                         for f in self._f], axis=1)
+        return np.broadcast_to(np.asarray(f(x, y, theta), float), x.shape)
+
+    def __call__(self, points, piece, u):
+        return np.stack([self._call(f, points, piece, u) for f in self._f], axis=1)
+
+    def breakpoints(self, piece: Piece) -> list[float]:
+        """Parameters u on the piece where the load jumps or kinks (a switch argument changes
+        sign), located to round-off."""
+        from scipy.optimize import brentq
+
+        cuts: list[float] = []
+        u = np.linspace(0.0, 1.0, self.SCAN + 1)
+        pts = piece.point(u)
+        for f in self._switches:
+            v = self._call(f, pts, piece, u)
+
+            def value(t, f=f):
+                t = np.array([t])
+                return float(self._call(f, piece.point(t), piece, t)[0])
+
+            for k in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
+                cuts.append(brentq(value, u[k], u[k + 1], xtol=1e-15))
+            cuts += list(u[v == 0])
+        return sorted(cuts)
 
 
 class TractionBoundaryData(BoundaryData):
     """Boundary data integrated from tractions on a simply connected domain."""
 
     GAUSS = 16
-    SUBDIVISIONS = 32
+    SUBDIVISIONS = 32  # per piece as long as the domain's diameter; fewer for short pieces
 
     def __init__(self, domain: Domain, tractions: dict[str, TractionFn],
                  breakpoints: dict[str, list[float]] | None = None, tol: float = 1e-9):
@@ -86,8 +127,12 @@ class TractionBoundaryData(BoundaryData):
         total = np.zeros(3)
         scale = 0.0
         for piece in self.pieces:
-            cuts = np.unique(np.clip([0.0, 1.0, *breakpoints.get(piece.part, [])], 0, 1))
-            nodes = np.unique(np.concatenate([np.linspace(a, b, self.SUBDIVISIONS + 1)
+            own = getattr(tractions.get(piece.part), "breakpoints", None)
+            extra = [*breakpoints.get(piece.part, []), *(own(piece) if own else [])]
+            cuts = np.unique(np.clip([0.0, 1.0, *extra], 0, 1))
+            n_sub = int(np.clip(np.ceil(self.SUBDIVISIONS * piece.length / domain.diameter),
+                                4, self.SUBDIVISIONS))
+            nodes = np.unique(np.concatenate([np.linspace(a, b, n_sub + 1)
                                               for a, b in zip(cuts[:-1], cuts[1:], strict=True)]))
             a, b = nodes[:-1], nodes[1:]
             q, absq = self._integrate(piece, a, b)

@@ -21,7 +21,7 @@ from . import probe as probes
 from .case import Case, load_case, traction_tables
 from .checks import l2_errors
 from .components import Context
-from .domain import Domain
+from .domain import Arc, Domain
 from .errors import FabricError, LoadingError, StressgeoError
 from .expressions import ScalarField, parse
 from .fabric import FabricField
@@ -131,7 +131,7 @@ class Runner:
         if loading.kind == "uniform":
             s = loading.stress
             return ExactBoundaryData(uniform_stress_psi(s.xx, s.yy, s.xy))
-        curved = {p.part for p in domain.pieces if not hasattr(p, "end")}
+        curved = {p.part for p in domain.pieces if isinstance(p, Arc)}
         tractions = {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
                      for part, t in traction_tables(self.case).items()}
         return TractionBoundaryData(domain, tractions)
