@@ -115,3 +115,19 @@ def test_probe_case_errors(edit, fragment):
     with pytest.raises(CaseError) as info:
         load_case(case)
     assert fragment in str(info.value)
+
+
+def test_probe_with_the_mfem_backend_matches_flamant():
+    case = probe_case()
+    case["solver"] = {"backend": "mfem", "h": 0.5, "order": 4, "refine": [[0.0, 0.0]],
+                      "refine_h": 0.03}
+    res = run_case(load_case(case), write=False)
+    assert res.ok, res.error
+    r = res.classification.numbers["response"]
+    assert res.classification.verdict == "elliptic"
+    for d in r["depths"]:
+        assert d["peaks"] == 1
+        assert d["widths"][0] / d["z"] == pytest.approx(FLAMANT_FWHM_OVER_Z, rel=0.03)
+        peak = flamant_normal_stress(np.array(0.0), np.array(d["z"]), 1.0)
+        assert d["max"] == pytest.approx(peak, rel=0.03)
+    assert r["width_exponent"] == pytest.approx(1.0, abs=0.05)
