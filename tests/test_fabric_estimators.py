@@ -264,12 +264,15 @@ def test_synthetic_cases_run_to_a_verdict(name, verdict):
     assert rep["verdict"] == verdict, rep["classification"]
     fab = rep["fabric"]
     assert {"mean", "xi_f", "M", "coarse_graining_scale", "network"} <= fab.keys()
-    net = fab["network"]
+    net = rep["network"]
     assert {"N", "N_RG", "x0", "N_C", "N_L", "z_mean", "euler_ok"} <= net.keys()
     assert net["euler_ok"]
-    # the domain is the box shrunk by the kernel width (to two decimals)
-    b = res.case.model.domain.bounds
-    assert b[0] == pytest.approx(fab["coarse_graining_scale"], abs=0.01)
+    assert {"sqrtM_over_L", "xi_f_over_bound", "xi_f6_over_M"} <= rep["validity"].keys()
+    # the domain is the packing box shrunk by the kernel width
+    x0, y0, x1, y1 = rep["domain"]["bounds"]
+    bx0, by0, bx1, by1 = res.packing.box
+    w = fab["coarse_graining_scale"]
+    assert (x0, y0, x1, y1) == pytest.approx((bx0 + w, by0 + w, bx1 - w, by1 - w), rel=1e-12)
     json.dumps(rep)
 
 

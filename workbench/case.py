@@ -66,7 +66,7 @@ Bounds = Annotated[list[float], Field(min_length=4, max_length=4)]
 
 
 class DomainSpec(Section):
-    shape: Literal["rectangle", "polygon", "disk", "annulus", "file"]
+    shape: Literal["rectangle", "polygon", "disk", "annulus", "file", "packing"]
     bounds: Bounds | None = None
     vertices: list[Pair] | None = None
     center: Pair | None = None
@@ -74,21 +74,28 @@ class DomainSpec(Section):
     inner: float | None = Field(default=None, gt=0)
     outer: float | None = Field(default=None, gt=0)
     file: str | None = None
+    #: shape = "packing": which region of the packing, shrunk by shrink × the kernel width
+    region: Literal["box", "grains", "hull"] | None = None
+    shrink: float | None = Field(default=None, ge=0)
 
     _NEEDS = {"rectangle": ("bounds",), "polygon": ("vertices",), "disk": ("center", "radius"),
-              "annulus": ("center", "inner", "outer"), "file": ("file",)}
+              "annulus": ("center", "inner", "outer"), "file": ("file",), "packing": ()}
+    _OPTIONAL = {"packing": ("region", "shrink")}
 
     @model_validator(mode="after")
     def _keys_for_shape(self):
         needed = self._NEEDS[self.shape]
-        given = {k for k in ("bounds", "vertices", "center", "radius", "inner", "outer", "file")
-                 if getattr(self, k) is not None}
+        optional = self._OPTIONAL.get(self.shape, ())
+        given = {k for k in ("bounds", "vertices", "center", "radius", "inner", "outer", "file",
+                             "region", "shrink")
+                 if getattr(self, k) is not None} - set(optional)
         missing = [k for k in needed if k not in given]
         extra = sorted(given - set(needed))
         if missing:
             raise ValueError(f"shape = {self.shape!r} needs key(s) {', '.join(missing)}")
         if extra:
-            raise ValueError(f"shape = {self.shape!r} takes {', '.join(needed)}; "
+            takes = ", ".join((*needed, *optional)) or "no other keys"
+            raise ValueError(f"shape = {self.shape!r} takes {takes}; "
                              f"key(s) {', '.join(extra)} do not apply")
         if self.shape == "rectangle":
             x0, y0, x1, y1 = self.bounds
@@ -199,6 +206,8 @@ class CaseModel(Section):
 
     @model_validator(mode="after")
     def _solver_needs_loading(self):
+        if self.domain.shape == "packing" and self.packing is None:
+            raise ValueError('[domain] shape = "packing" needs a [packing] section')
         if self.probe is not None:
             if self.loading is not None:
                 raise ValueError("[probe] makes its own loads (a patch and its reaction); "
@@ -255,6 +264,10 @@ class Case:
             return domains.disk(d.center, d.radius)
         if d.shape == "annulus":
             return domains.annulus(d.center, d.inner, d.outer)
+        if d.shape == "packing":
+            raise CaseError("the domain of a packing is known only once the packing and its "
+                            "fabric are loaded (the pipeline builds it)", source=self.source,
+                            key="domain.shape")
         path = Path(d.file)
         if self._file_domain is None:
             try:
@@ -352,9 +365,12 @@ def load_case(data: str | Path | dict, *, source: str | None = None,
     if model.solver is not None:
         comp, params = _validate_plugin(registry, "backend", "solver", model.solver, "backend",
                                         src)
-        if model.domain.shape not in comp.shapes:
+        solved_shape = model.domain.shape
+        if solved_shape == "packing":
+            solved_shape = "polygon" if model.domain.region == "hull" else "rectangle"
+        if solved_shape not in comp.shapes:
             raise CaseError(f"backend {comp.name!r} cannot solve on shape = "
-                            f"{model.domain.shape!r} (it supports {', '.join(comp.shapes)})",
+                            f"{solved_shape!r} (it supports {', '.join(comp.shapes)})",
                             source=src, key="solver.backend")
         case.params["solver"] = params
     if model.packing is not None:
@@ -374,7 +390,11 @@ def _validate_tractions(case: Case) -> None:
     loading = case.model.loading
     if loading is None or loading.kind != "traction":
         return
-    parts = case.domain().parts
+    if case.model.domain.shape == "packing":
+        region = case.model.domain.region or "box"
+        parts = ["bottom", "right", "top", "left"] if region != "hull" else None
+    else:
+        parts = case.domain().parts
     for part, table in loading.tractions.items():
         if parts is not None and part not in parts:
             raise CaseError(f"unknown boundary part {part!r}; the {case.model.domain.shape} has "
@@ -388,8 +408,8 @@ def _validate_tractions(case: Case) -> None:
         except ValidationError as exc:
             msg, _ = _errors_to_message(exc, TractionSpec, ("loading", part))
             raise CaseError(msg, source=case.source) from None
-        curved = parts is not None and any(isinstance(p, domains.Arc)
-                                           for p in case.domain().pieces if p.part == part)
+        curved = parts is not None and case.model.domain.shape != "packing" and any(
+            isinstance(p, domains.Arc) for p in case.domain().pieces if p.part == part)
         for key in ("tx", "ty"):
             uses_theta = "theta" in {str(s) for s in
                                      parse_expression(getattr(spec, key),

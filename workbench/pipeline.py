@@ -22,7 +22,7 @@ from .case import Case, load_case, traction_tables
 from .checks import l2_errors
 from .components import Context
 from .domain import Arc, Domain
-from .errors import FabricError, LoadingError, StressgeoError
+from .errors import CaseError, FabricError, LoadingError, StressgeoError
 from .expressions import ScalarField, parse
 from .fabric import FabricField
 from .loading import (
@@ -32,9 +32,11 @@ from .loading import (
     TractionBoundaryData,
     uniform_stress_psi,
 )
+from .packing_domain import domain_from_packing
 from .problem import ExactSolution, Problem, manufactured_source
 from .registry import Registry, default_registry
 from .solution import Solution
+from .validity import coulomb_check, coulomb_summary, validity_from_fabric
 from .verdict import Classification, classify, definite_everywhere, sample_points, with_response
 
 
@@ -43,9 +45,11 @@ class RunResult:
     """Everything a run produced: report numbers and the live fields (for notebooks)."""
 
     case: Case
-    domain: Domain
+    domain: Domain | None
     stages: dict[str, float] = field(default_factory=dict)
     fabric: FabricField | None = None
+    fabric_summary: dict | None = None
+    packing: object | None = None  # the Packing, when the case has one
     classification: Classification | None = None
     problem: Problem | None = None
     solution: Solution | None = None
@@ -77,16 +81,15 @@ class RunResult:
             "case": {"name": c.name, "source": c.source},
             "status": "ok" if self.ok else "failed",
             "error": None if self.ok else str(self.error),
-            "domain": {"shape": self.domain.shape, **self.domain.params,
-                       "parts": self.domain.parts, "diameter": self.domain.diameter},
         }
+        if self.domain is not None:
+            rep["domain"] = {"shape": self.domain.shape, **self.domain.params,
+                             "parts": self.domain.parts, "diameter": self.domain.diameter}
         if self.classification is not None:
             rep["verdict"] = self.classification.verdict
             rep["classification"] = self.classification.numbers
-        if self.fabric is not None:
-            pts, _ = sample_points(self.domain, self.case.model.verdict.samples)
-            rep["fabric"] = {"estimator": c.model.fabric.estimator,
-                             **self.fabric.summary(pts)}
+        if self.fabric_summary is not None:
+            rep["fabric"] = self.fabric_summary
         if self.solution is not None:
             s = self.solution
             rep["solver"] = {"backend": s.backend, "dofs": s.dofs, "residual": s.residual,
@@ -104,6 +107,7 @@ class Runner:
         self.case = case
         self.registry = registry or default_registry()
         self.context = Context(case.base_dir, packing_loader=self._load_packing)
+        self._network = None
 
     def _load_packing(self):
         spec = self.case.model.packing
@@ -143,9 +147,17 @@ class Runner:
             return Problem(domain, fabric, boundary)
         if loading.kind == "exact":
             exact = ExactSolution(ScalarField.parse(loading.psi))
-        elif loading.kind == "uniform":
+        elif loading.kind == "uniform" and loading.source is None:
             s = loading.stress
-            exact = ExactSolution(uniform_stress_psi(s.xx, s.yy, s.xy))
+            # the uniform stress solves Δ(F:∇∇ψ) = 0 only where (ΔF):∇∇ψ = 0 (theory.md §4);
+            # otherwise it is the load, not the answer, and no error is reported against it
+            hess = np.array([[s.yy, -s.xy], [-s.xy, s.xx]])   # ∇∇ψ of the uniform stress
+            pts, _ = sample_points(domain, 40)
+            fs = fabric.evaluate(pts)
+            residual = np.abs(np.einsum("nij,ij->n", fs.lap, hess)).max()
+            scale = np.abs(fs.F).max() * np.abs(hess).max() / domain.diameter**2
+            if residual <= 1e-10 * scale:
+                exact = ExactSolution(uniform_stress_psi(s.xx, s.yy, s.xy))
         source = None
         if loading.source is not None:
             source = ScalarField(parse(loading.source))
@@ -160,23 +172,87 @@ class Runner:
             source = ScalarField(f) if f != 0 else None
         return Problem(domain, fabric, boundary, source, exact)
 
+    def packing_domain(self, fabric: FabricField) -> Domain:
+        d = self.case.model.domain
+        network = self.network(fabric)
+        shrink = (1.0 if d.shrink is None else d.shrink) * fabric.coarse_graining_scale
+        try:
+            return domain_from_packing(self.context.packing, network.active, d.region or "box",
+                                       shrink)
+        except CaseError as exc:
+            raise CaseError(exc.detail, source=self.case.source, key=exc.key) from None
+
+    def network(self, fabric: FabricField | None = None):
+        """The packing's contact network: the fabric estimator's own when it built one."""
+        net = getattr(fabric, "network", None)
+        if net is None:
+            if self._network is None:
+                from .network import build_network
+
+                self._network = build_network(self.context.packing)
+            net = self._network
+        return net
+
+    def grain_checks(self, result: RunResult) -> None:
+        """Network numbers, the §7 validity ratios (theory.md §7), for grain-scale fabrics."""
+        fabric = result.fabric
+        if hasattr(fabric, "network_summary"):
+            result.extra["network"] = fabric.network_summary()
+        elif self.case.model.packing is not None:
+            result.extra["network"] = self.network(fabric).summary()
+        try:
+            result.extra["validity"] = validity_from_fabric(result.fabric_summary,
+                                                            result.domain.diameter)
+        except FabricError:
+            pass  # not a grain-scale fabric: no M or ξ_f
+
+    def coulomb(self, result: RunResult) -> None:
+        """Coulomb inequalities of theory.md §8 on the solved stress."""
+        fabric = result.fabric
+        if not hasattr(fabric, "normal_fabric"):
+            return
+        mu = self.context.packing.mu
+        if mu is None:
+            result.extra["coulomb"] = {"checked": False,
+                                       "why": "the packing has no friction coefficient mu"}
+            return
+        q = result.solution.quadrature()
+        check = coulomb_check(q.points, q.stress, fabric.normal_fabric(q.points), mu, q.weights)
+        result.extra["coulomb"] = {"checked": True, **coulomb_summary(check)}
+
     def run(self, out: str | Path | None = None, write: bool = True) -> RunResult:
         case = self.case
-        result = RunResult(case=case, domain=case.domain())
         m = case.model
+        result = RunResult(case=case, domain=None)
         try:
             boundary = None
-            if m.solver is not None:
-                with self.stage(result, "loading"):
-                    boundary = self.boundary_data(result.domain)
+            if m.domain.shape != "packing":
+                result.domain = case.domain()
+                if m.solver is not None:  # cheap, and catches unbalanced loads early
+                    with self.stage(result, "loading"):
+                        boundary = self.boundary_data(result.domain)
+            if m.packing is not None:
+                with self.stage(result, "packing"):
+                    result.packing = self.context.packing
             with self.stage(result, "fabric"):
                 est = self.registry.get("fabric", m.fabric.estimator)()
                 result.fabric = est.estimate(case.params["fabric"], self.context)
+            if result.domain is None:
+                with self.stage(result, "domain"):
+                    result.domain = self.packing_domain(result.fabric)
+                if m.solver is not None:
+                    with self.stage(result, "loading"):
+                        boundary = self.boundary_data(result.domain)
             with self.stage(result, "verdict"):
                 v = m.verdict
                 result.classification = classify(
                     result.fabric, result.domain, area_threshold=v.area_threshold,
                     coarse_graining_scale=v.coarse_graining_scale, samples=v.samples)
+            with self.stage(result, "fabric summary"):
+                pts, _ = sample_points(result.domain, m.verdict.samples)
+                result.fabric_summary = {"estimator": m.fabric.estimator,
+                                         **result.fabric.summary(pts)}
+                self.grain_checks(result)
             if m.solver is not None:
                 if not definite_everywhere(result.classification):
                     ps = result.classification.numbers["principal_symbol"]
@@ -202,6 +278,9 @@ class Runner:
                                                   samples=m.probe.samples)
                         result.classification = with_response(result.classification,
                                                               response)
+                if m.packing is not None:
+                    with self.stage(result, "coulomb"):
+                        self.coulomb(result)
         except StressgeoError as exc:
             result.error = exc
         if write:
@@ -217,6 +296,8 @@ class Runner:
         for fmt in formats:
             reporter = self.registry.get("reporter", fmt)()
             t0 = time.perf_counter()
+            if fmt != "json" and result.domain is None:
+                continue  # the run failed before it had a domain: only report.json says why
             try:
                 result.outputs += reporter.write(result, outdir, None)
             except StressgeoError as exc:
