@@ -20,6 +20,23 @@ if TYPE_CHECKING:
     from .solution import Solution
 
 
+def _type_name(annotation) -> str:
+    """A readable type: Literal options spelled out, nested models as 'table'."""
+    import re
+    import typing
+
+    origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return " | ".join(repr(a) for a in typing.get_args(annotation))
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return "table"
+    if isinstance(annotation, type) and origin is None:
+        return annotation.__name__
+    text = str(annotation).replace("typing.", "")
+    text = re.sub(r"Literal\[([^\]]*)\]", lambda m: m.group(1).replace(", ", " | "), text)
+    return re.sub(r"(\w+\.)+(\w+)", r"\2", text)
+
+
 class Params(BaseModel):
     """Base of component parameter schemas: strict types, no unknown keys."""
 
@@ -63,13 +80,15 @@ class Component:
 
     @classmethod
     def parameter_summary(cls) -> dict[str, str]:
-        """Parameter name -> type and default, for `stressgeo plugins`."""
+        """Parameter name -> type, default and description, for `stressgeo plugins`."""
         out = {}
         for key, f in cls.Params.model_fields.items():
-            ann = getattr(f.annotation, "__name__", None) or str(f.annotation)
-            ann = ann.replace("typing.", "")
-            default = "required" if f.is_required() else f"default {f.default!r}"
-            out[f.alias or key] = f"{ann}, {default}"
+            text = _type_name(f.annotation)
+            text += ", required" if f.is_required() else \
+                f", default {f.get_default(call_default_factory=True)!r}"
+            if f.description:
+                text += f": {f.description}"
+            out[f.alias or key] = text
         return out
 
 
