@@ -139,10 +139,13 @@ class LoadingSpec(BaseModel):
     """Loads. With kind = "traction", every other key is a boundary part's traction table."""
 
     model_config = ConfigDict(extra="allow", strict=True, frozen=True)
-    kind: Literal["exact", "uniform", "traction"]
+    kind: Literal["exact", "uniform", "traction", "packing"]
     psi: Expression | None = None
     source: Expression | None = None
     stress: StressSpec | None = None
+    #: kind = "packing": largest balancing correction of the coarse-grained boundary forces,
+    #: as a fraction of the total boundary force
+    balance_tol: float | None = Field(default=None, gt=0, le=1)
 
     @model_validator(mode="after")
     def _keys_for_kind(self):
@@ -155,6 +158,8 @@ class LoadingSpec(BaseModel):
             raise ValueError('kind = "uniform" needs stress = { xx = ..., yy = ..., xy = ... }')
         if self.kind != "uniform" and self.stress is not None:
             raise ValueError(f'stress applies only to kind = "uniform", not {self.kind!r}')
+        if self.kind != "packing" and self.balance_tol is not None:
+            raise ValueError(f'balance_tol applies only to kind = "packing", not {self.kind!r}')
         if self.kind != "traction" and extra:
             raise ValueError(f"unknown key(s) {', '.join(sorted(extra))}; expected kind, psi, "
                              "source, stress (part tables only with kind = \"traction\")")
@@ -208,6 +213,9 @@ class CaseModel(Section):
     def _solver_needs_loading(self):
         if self.domain.shape == "packing" and self.packing is None:
             raise ValueError('[domain] shape = "packing" needs a [packing] section')
+        if self.loading is not None and self.loading.kind == "packing" and self.packing is None:
+            raise ValueError('[loading] kind = "packing" needs a [packing] section (its '
+                             "boundary forces are the load)")
         if self.probe is not None:
             if self.loading is not None:
                 raise ValueError("[probe] makes its own loads (a patch and its reaction); "

@@ -33,6 +33,7 @@ from .loading import (
     uniform_stress_psi,
 )
 from .packing_domain import domain_from_packing
+from .packing_loads import packing_boundary_data
 from .problem import ExactSolution, Problem, manufactured_source
 from .registry import Registry, default_registry
 from .solution import Solution
@@ -126,10 +127,16 @@ class Runner:
         p = self.case.model.probe
         return probes.geometry(domain, p.side, p.width, p.force, p.position)
 
-    def boundary_data(self, domain: Domain) -> BoundaryData:
+    def boundary_data(self, domain: Domain, result: RunResult | None = None) -> BoundaryData:
         if self.case.model.probe is not None:
             return probes.boundary_data(domain, self.probe_geometry(domain))
         loading = self.case.model.loading
+        if loading.kind == "packing":
+            data, summary = packing_boundary_data(
+                self.context.packing, domain, result.fabric.coarse_graining_scale,
+                loading.balance_tol or 0.05)
+            result.extra["boundary_loads"] = summary
+            return data
         if loading.kind == "exact":
             return ExactBoundaryData(ScalarField.parse(loading.psi))
         if loading.kind == "uniform":
@@ -226,9 +233,10 @@ class Runner:
         result = RunResult(case=case, domain=None)
         try:
             boundary = None
+            early_loads = m.loading is None or m.loading.kind != "packing"
             if m.domain.shape != "packing":
                 result.domain = case.domain()
-                if m.solver is not None:  # cheap, and catches unbalanced loads early
+                if m.solver is not None and early_loads:  # cheap; catches unbalanced loads
                     with self.stage(result, "loading"):
                         boundary = self.boundary_data(result.domain)
             if m.packing is not None:
@@ -240,9 +248,9 @@ class Runner:
             if result.domain is None:
                 with self.stage(result, "domain"):
                     result.domain = self.packing_domain(result.fabric)
-                if m.solver is not None:
-                    with self.stage(result, "loading"):
-                        boundary = self.boundary_data(result.domain)
+            if m.solver is not None and boundary is None:
+                with self.stage(result, "loading"):
+                    boundary = self.boundary_data(result.domain, result)
             with self.stage(result, "verdict"):
                 v = m.verdict
                 result.classification = classify(
@@ -315,5 +323,6 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
 
 def check_case(case: Case) -> None:
     """Validation beyond the schema that is cheap: the loads' equilibrium."""
-    if case.model.loading is not None and case.model.loading.kind == "traction":
+    if case.model.loading is not None and case.model.loading.kind == "traction" \
+            and case.model.domain.shape != "packing":
         Runner(case).boundary_data(case.domain())
