@@ -25,6 +25,9 @@ h = 0.1
 """
 
 
+EXACT_LOADING = 'kind = "exact"\npsi = "exp(0.5*x)*cos(y)"'
+
+
 def write(tmp_path, text, name="case.toml"):
     p = tmp_path / name
     p.write_text(text)
@@ -79,6 +82,13 @@ def test_good_case_loads(tmp_path):
      ["[loading]", "stress applies only"]),
     (('[solver]', '[output]\nformats = ["json", "pdf"]\n[solver]'),
      ["[output] formats", "unknown output format 'pdf'", "available:", "json", "vtu"]),
+    ((EXACT_LOADING, 'kind = "traction"\n[loading.north]\nty = 1.0'),
+     ["[loading] north", "unknown boundary part", "bottom, right, top, left"]),
+    ((EXACT_LOADING, 'kind = "traction"\n[loading.top]\ntz = 1.0'), ["[loading.top] tz", "tx, ty"]),
+    (('[loading]\n' + EXACT_LOADING, ''), ["needs a [loading] section"]),
+    (('shape = "rectangle"\nbounds = [0.0, 0.0, 2.0, 1.0]',
+      'shape = "disk"\ncenter = [0.0, 0.0]\nradius = 1.0'),
+     ["[solver] backend", "supports rectangle"]),
 ])
 def test_bad_input_messages(tmp_path, edit, fragments):
     old, new = edit
@@ -86,32 +96,6 @@ def test_bad_input_messages(tmp_path, edit, fragments):
     msg = error_of(tmp_path, GOOD.replace(old, new, 1))
     for f in fragments:
         assert f in msg, f"{f!r} not in {msg!r}"
-
-
-def test_unknown_boundary_part_lists_the_parts(tmp_path):
-    text = GOOD.replace('kind = "exact"\npsi = "exp(0.5*x)*cos(y)"',
-                        'kind = "traction"\n[loading.north]\nty = 1.0')
-    msg = error_of(tmp_path, text)
-    assert "[loading] north" in msg and "bottom, right, top, left" in msg
-
-
-def test_bad_traction_key(tmp_path):
-    text = GOOD.replace('kind = "exact"\npsi = "exp(0.5*x)*cos(y)"',
-                        'kind = "traction"\n[loading.top]\ntz = 1.0')
-    msg = error_of(tmp_path, text)
-    assert "[loading.top] tz" in msg and "tx, ty" in msg
-
-
-def test_solver_needs_loading(tmp_path):
-    text = GOOD.replace('[loading]\nkind = "exact"\npsi = "exp(0.5*x)*cos(y)"', '')
-    assert "needs a [loading] section" in error_of(tmp_path, text)
-
-
-def test_fd_refuses_other_shapes(tmp_path):
-    text = GOOD.replace('shape = "rectangle"\nbounds = [0.0, 0.0, 2.0, 1.0]',
-                        'shape = "disk"\ncenter = [0.0, 0.0]\nradius = 1.0')
-    msg = error_of(tmp_path, text)
-    assert "[solver] backend" in msg and "supports rectangle" in msg
 
 
 def test_toml_syntax_error_names_line(tmp_path):
