@@ -342,11 +342,14 @@ def _validate_plugin(registry: Registry, kind: str, section: str, spec: PluginSe
 
 
 def load_case(data: str | Path | dict, *, source: str | None = None,
-              registry: Registry | None = None) -> Case:
-    """Read and validate a case from a TOML file path or from a dict (notebooks, tests)."""
+              registry: Registry | None = None, base_dir: str | Path | None = None) -> Case:
+    """Read and validate a case from a TOML file path or from a dict (notebooks, tests).
+
+    Relative paths in the case are relative to the case file's folder, or for a dict to
+    ``base_dir`` (default: the current folder)."""
     registry = registry or default_registry()
     if isinstance(data, dict):
-        raw, src, base = data, source or "<case>", Path.cwd()
+        raw, src, base = data, source or "<case>", Path(base_dir or Path.cwd()).resolve()
     else:
         path = Path(data)
         src = source or str(path)

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__
 from . import probe as probes
+from .cache import content_key, stage_cache
 from .case import Case, load_case, traction_tables
 from .checks import l2_errors
 from .components import Context
@@ -109,11 +110,29 @@ class Runner:
         self.registry = registry or default_registry()
         self.context = Context(case.base_dir, packing_loader=self._load_packing)
         self._network = None
+        self.reused: list[str] = []  # stages whose result came from the cache
+
+    def _key(self, stage: str, *sections: str) -> str:
+        raw = self.case.raw
+        return content_key(stage, *[raw.get(s) or {} for s in sections],
+                           base_dir=self.case.base_dir)
+
+    def _cached(self, stage: str, sections: tuple[str, ...], make):
+        """A stage result from the process cache when its inputs are unchanged."""
+        key = self._key(stage, *sections)
+        hit = stage_cache.get(key)
+        if hit is not None:
+            self.reused.append(stage)
+            return hit
+        value = make()
+        stage_cache.put(key, value)
+        return value
 
     def _load_packing(self):
         spec = self.case.model.packing
         comp = self.registry.get("packing", spec.source)
-        return comp().load(self.case.params["packing"], self.context)
+        return self._cached("packing", ("packing",),
+                            lambda: comp().load(self.case.params["packing"], self.context))
 
     @contextmanager
     def stage(self, result: RunResult, name: str):
@@ -244,7 +263,9 @@ class Runner:
                     result.packing = self.context.packing
             with self.stage(result, "fabric"):
                 est = self.registry.get("fabric", m.fabric.estimator)()
-                result.fabric = est.estimate(case.params["fabric"], self.context)
+                result.fabric = self._cached(
+                    "fabric", ("packing", "fabric"),
+                    lambda: est.estimate(case.params["fabric"], self.context))
             if result.domain is None:
                 with self.stage(result, "domain"):
                     result.domain = self.packing_domain(result.fabric)
@@ -291,6 +312,8 @@ class Runner:
                         self.coulomb(result)
         except StressgeoError as exc:
             result.error = exc
+        if self.reused:
+            result.extra["reused_stages"] = list(self.reused)
         if write:
             self.write_reports(result, case.output_dir(out))
         return result
