@@ -74,3 +74,18 @@ def test_generalised_eigenvalue_matches_scipy():
     ours = largest_generalised_eigenvalue(D, F)
     ref = [eigh(d, f, eigvals_only=True).max() for d, f in zip(D, F, strict=True)]
     np.testing.assert_allclose(ours, ref, rtol=1e-10, atol=1e-12)
+
+
+def test_sampling_noise_alone_is_not_hyperbolic():
+    """A homogeneous synthetic packing coarse-grained over few grains (M = 10): its ΔF is
+    noise, within 3 noise levels almost everywhere, so the verdict stays elliptic; the
+    striped packing at the same M stays hyperbolic (its ΔF is signal)."""
+    case = read_case("synthetic-isotropic.toml")
+    case["fabric"]["window"] = 10.0
+    c = run_case(load_case(case), write=False).classification
+    d = c.numbers["dispersion"]
+    assert c.verdict == "elliptic"
+    assert d["laplacian_noise"] > 0 and d["noise_area_fraction"] > 0.3
+    assert d["oscillatory_area_fraction"] < 0.05
+    striped = run_case(load_case(read_case("synthetic-striped.toml")), write=False)
+    assert striped.classification.verdict == "hyperbolic"

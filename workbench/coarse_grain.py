@@ -244,6 +244,16 @@ class SmoothField:
         self._check(points, B)
         return quotient(A, gA, lA, B, gB, lB)
 
+    def fluctuations(self) -> SmoothField:
+        """The field of the sites' deviations from the smooth field, v_s - ω_s f(r_s): the
+        same kernel applied to pure noise, whose derivatives measure how much of ∇f and Δf
+        the finite number of sites alone would produce."""
+        dev = self.values - self.weights[:, None] * self.value(self.sites)
+        out = SmoothField.__new__(SmoothField)
+        out.__dict__.update(self.__dict__)
+        out.values = dev
+        return out
+
     def value(self, points: np.ndarray) -> np.ndarray:
         """f alone (N, k) at points (N, 2)."""
         A, _, _, B, _, _ = self.sums(points, derivatives=False)

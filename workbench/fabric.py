@@ -41,6 +41,12 @@ class FabricField(ABC):
     def evaluate(self, points: np.ndarray) -> FabricSample:
         """F, ∇·F and ΔF at points (N, 2)."""
 
+    def laplacian_noise(self, points: np.ndarray) -> float:
+        """Size (spectral norm, RMS over the points) of the ΔF that sampling noise alone
+        produces in an estimated field; 0 for a field given analytically. The dispersion
+        criterion ignores ΔF below a few times this (theory.md §6)."""
+        return 0.0
+
     def symbolic(self) -> sp.Matrix | None:
         """The exact 2×2 sympy matrix in x, y, when the field has one (for manufactured
         sources); None otherwise."""

@@ -6,7 +6,8 @@ Level 2, dispersion (the paper's criterion): with D = ΔF, real wavenumbers exis
 k*² = max generalised eigenvalue of D v = k² F v is positive. Such oscillations count as
 hyperbolic-like where their wavelength 2π/k* fits in the domain (≤ L, the domain's diameter)
 and is resolved (≥ the coarse-graining scale); shorter ones are noise the continuum theory
-does not resolve.
+does not resolve. For an estimated fabric, wavenumbers whose ΔF is within a few noise levels
+(the ΔF that the loops' own scatter produces) are noise too, reported apart.
 The verdict is hyperbolic when either hyperbolic area fraction exceeds the threshold.
 """
 
@@ -53,10 +54,19 @@ class Classification:
         return {"verdict": self.verdict, **self.numbers}
 
 
+#: ΔF counts as signal only where its spectral norm exceeds this many noise levels
+NOISE_SIGMAS = 3.0
+
+
 def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.05,
              coarse_graining_scale: float | None = None, samples: int = 80) -> Classification:
     pts, _ = sample_points(domain, samples)
     fs = fabric.evaluate(pts)
+    noise = fabric.laplacian_noise(pts)
+    d = fs.lap
+    lap_norm = np.abs(0.5 * (d[:, 0, 0] + d[:, 1, 1])) + np.hypot(0.5 * (d[:, 0, 0] - d[:, 1, 1]),
+                                                                  d[:, 0, 1])
+    significant = lap_norm > NOISE_SIGMAS * noise
     lmin, lmax = eigenvalues(fs.F)
     scale = np.maximum(np.abs(lmax), np.abs(lmin))
     negative = lmin < -DEGENERATE * scale
@@ -72,8 +82,10 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
         kstar[definite] = np.sqrt(np.maximum(mu, 0.0))
     with np.errstate(divide="ignore"):
         wavelength = np.where(kstar > 0, 2 * np.pi / np.where(kstar > 0, kstar, 1), np.inf)
-    oscillatory = definite & (wavelength <= L) & (wavelength >= lcg)
+    fits = definite & (wavelength <= L)
+    oscillatory = fits & (wavelength >= lcg) & significant
     unresolved = definite & (wavelength < lcg)
+    noisy = fits & (wavelength >= lcg) & ~significant
 
     n = len(pts)
     frac = {
@@ -81,6 +93,7 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
         "degenerate": float(degenerate.sum() / n),
         "oscillatory": float(oscillatory.sum() / n),
         "unresolved": float(unresolved.sum() / n),
+        "noise": float(noisy.sum() / n),
     }
     finite = wavelength[np.isfinite(wavelength)]
     reasons = []
@@ -113,6 +126,9 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
             "min_wavelength": float(finite.min()) if finite.size else None,
             "oscillatory_area_fraction": frac["oscillatory"],
             "unresolved_area_fraction": frac["unresolved"],
+            "laplacian_noise": noise,
+            "noise_sigmas": NOISE_SIGMAS,
+            "noise_area_fraction": frac["noise"],
         },
     }
     return Classification(verdict, numbers)

@@ -114,6 +114,7 @@ class GrainFabricField(FabricField):
                                     periodic=pk.periodic)
         self._net_summary = None
         self._xi = None
+        self._lap_noise = None
 
     def _map(self, c: np.ndarray) -> np.ndarray:
         """Apply scale and rotation to component arrays (..., 3, ...) along axis 1."""
@@ -128,6 +129,17 @@ class GrainFabricField(FabricField):
         # (∇·F)_x = ∂x Fxx + ∂y Fxy, (∇·F)_y = ∂x Fxy + ∂y Fyy
         div = np.stack([g[:, 0, 0] + g[:, 1, 1], g[:, 1, 0] + g[:, 2, 1]], 1)
         return FabricSample(F, div, symmetric(lap[:, 0], lap[:, 1], lap[:, 2]))
+
+    def laplacian_noise(self, points: np.ndarray) -> float:
+        """RMS over the points of the spectral norm of ΔF that the loops' (or contacts')
+        own scatter about F produces: the noise floor below which ΔF means nothing."""
+        if self._lap_noise is None:
+            _, _, lap = self.field.fluctuations().evaluate(np.asarray(points, float))
+            lap = self._map(lap)
+            a, b, c = lap[:, 0], lap[:, 1], lap[:, 2]
+            norm = np.abs(0.5 * (a + c)) + np.hypot(0.5 * (a - c), b)
+            self._lap_noise = float(np.sqrt(np.mean(norm**2)))
+        return self._lap_noise
 
     def values(self, points: np.ndarray) -> np.ndarray:
         """F alone (N, 2, 2) at points: a quarter of the work of evaluate()."""
