@@ -193,6 +193,38 @@ class ProbeSpec(Section):
     samples: int = Field(default=801, ge=51, le=100_000)
 
 
+class DiscreteSpec(Section):
+    """Grain-scale reference solution (theory.md §9) and its comparison with the continuum."""
+
+    #: solve for the contact forces (with a packing that has forces: use them, see use_file)
+    solve: bool = True
+    #: compare continuum σ with the coarse-grained discrete σ (needs [solver])
+    compare: bool = False
+    #: use the packing's own forces when it has them
+    use_file: bool = True
+    #: boundary treatment of the force solve: load windows, or the square normal-only scheme
+    boundary: Literal["window", "normal"] = "window"
+    window: int = Field(default=6, ge=3)
+    #: M values (grains per neighbourhood) for a comparison sweep; each re-estimates the
+    #: fabric and re-solves the continuum problem
+    sweep: list[float] = []
+    #: comparison grid: points along the longer side
+    samples: int = Field(default=40, ge=8, le=400)
+
+
+def probe_misfit(p: ProbeSpec, bounds) -> str | None:
+    """Why the probe does not fit the layer with these bounds, or None."""
+    x0, y0, x1, y1 = bounds
+    along, thick = ((x1 - x0, y1 - y0) if p.side in ("top", "bottom") else (y1 - y0, x1 - x0))
+    if min(p.position, 1 - p.position) * along < 0.5 * p.width:
+        return (f"[probe] width = {p.width} at position = {p.position} does not fit on the "
+                f"{p.side} side (length {along:g})")
+    if p.depths is not None and not all(0 < d < thick for d in p.depths):
+        return (f"[probe] depths must lie strictly between 0 and the layer thickness "
+                f"{thick:g}, got {p.depths}")
+    return None
+
+
 class OutputSpec(Section):
     dir: str | None = None
     formats: list[str] = ["json"]
@@ -208,9 +240,21 @@ class CaseModel(Section):
     output: OutputSpec = OutputSpec()
     packing: PackingSpec | None = None
     probe: ProbeSpec | None = None
+    discrete: DiscreteSpec | None = None
 
     @model_validator(mode="after")
     def _solver_needs_loading(self):
+        if self.discrete is not None:
+            if self.packing is None:
+                raise ValueError("[discrete] needs a [packing] section (the grains)")
+            if self.discrete.compare and self.solver is None:
+                raise ValueError("[discrete] compare = true needs a [solver] section (the "
+                                 "continuum stress to compare with)")
+            if self.loading is None and self.probe is None:
+                raise ValueError("[discrete] needs loads: a [loading] or [probe] section")
+            if self.loading is not None and self.loading.kind == "exact":
+                raise ValueError('[discrete] needs physical loads (kind = "uniform", '
+                                 '"traction" or "packing", or a [probe]), not kind = "exact"')
         if self.domain.shape == "packing" and self.packing is None:
             raise ValueError('[domain] shape = "packing" needs a [packing] section')
         if self.loading is not None and self.loading.kind == "packing" and self.packing is None:
@@ -222,19 +266,16 @@ class CaseModel(Section):
                                  "remove the [loading] section")
             if self.solver is None:
                 raise ValueError("[probe] needs a [solver] section (the response is solved)")
-            if self.domain.shape != "rectangle":
-                raise ValueError(f"[probe] needs shape = \"rectangle\" (a layer), not "
+            rectangular = self.domain.shape == "rectangle" or (
+                self.domain.shape == "packing" and self.domain.region != "hull")
+            if not rectangular:
+                raise ValueError(f"[probe] needs a rectangular layer (shape = \"rectangle\", or "
+                                 f"\"packing\" with region box or grains), not "
                                  f"{self.domain.shape!r}")
-            x0, y0, x1, y1 = self.domain.bounds
-            along, thick = ((x1 - x0, y1 - y0) if self.probe.side in ("top", "bottom")
-                            else (y1 - y0, x1 - x0))
-            p = self.probe
-            if min(p.position, 1 - p.position) * along < 0.5 * p.width:
-                raise ValueError(f"[probe] width = {p.width} at position = {p.position} does "
-                                 f"not fit on the {p.side} side (length {along:g})")
-            if p.depths is not None and not all(0 < d < thick for d in p.depths):
-                raise ValueError(f"[probe] depths must lie strictly between 0 and the layer "
-                                 f"thickness {thick:g}, got {p.depths}")
+            if self.domain.shape == "rectangle":  # a packing's layer is checked when built
+                problem = probe_misfit(self.probe, self.domain.bounds)
+                if problem:
+                    raise ValueError(problem)
         elif self.solver is not None and self.loading is None:
             raise ValueError("a [solver] section needs a [loading] section (what loads the domain)")
         return self

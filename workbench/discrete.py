@@ -172,15 +172,20 @@ def _tributary_loads(chain: tuple[Piece, ...], s: np.ndarray, closed: bool,
     order = np.argsort(s, kind="stable")
     ss = s[order]
     cuts = 0.5 * (ss[1:] + ss[:-1])
+    # where a load jumps or kinks (its breakpoints), so the quadrature stays exact
+    jumps = np.array([off[k] + u * lengths[k] for k, piece in enumerate(chain)
+                      for u in (getattr(tractions.get(piece.part), "breakpoints",
+                                        lambda _p: [])(piece))], dtype=float)
     if closed:
         wrap = 0.5 * (ss[-1] + ss[0] + P)
         wrap = wrap - P if wrap >= P else wrap
         lo_end, hi_end = 0.0, P
-        bps = np.unique(np.concatenate([off, cuts, [wrap]]))
+        bps = np.unique(np.concatenate([off, cuts, [wrap], jumps]))
     else:
         lo_end, hi_end = ends
         wrap = None
-        bps = np.unique(np.concatenate([off[(off > lo_end) & (off < hi_end)], cuts,
+        inner = np.concatenate([off, jumps])
+        bps = np.unique(np.concatenate([inner[(inner > lo_end) & (inner < hi_end)], cuts,
                                         [lo_end, hi_end]]))
     a, b = bps[:-1], bps[1:]
     keep = b > a

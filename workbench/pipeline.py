@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from . import probe as probes
 from .cache import content_key, stage_cache
-from .case import Case, load_case, traction_tables
+from .case import Case, load_case, probe_misfit, traction_tables
 from .checks import l2_errors
 from .components import Context
 from .domain import Arc, Domain
@@ -52,6 +52,7 @@ class RunResult:
     fabric: FabricField | None = None
     fabric_summary: dict | None = None
     packing: object | None = None  # the Packing, when the case has one
+    forces: object | None = None   # the grain-scale ForceSolution of [discrete]
     classification: Classification | None = None
     problem: Problem | None = None
     solution: Solution | None = None
@@ -144,6 +145,9 @@ class Runner:
 
     def probe_geometry(self, domain: Domain) -> probes.ProbeGeometry:
         p = self.case.model.probe
+        problem = probe_misfit(p, domain.params["bounds"])
+        if problem:
+            raise CaseError(problem, source=self.case.source)
         return probes.geometry(domain, p.side, p.width, p.force, p.position)
 
     def boundary_data(self, domain: Domain, result: RunResult | None = None) -> BoundaryData:
@@ -246,6 +250,75 @@ class Runner:
         check = coulomb_check(q.points, q.stress, fabric.normal_fabric(q.points), mu, q.weights)
         result.extra["coulomb"] = {"checked": True, **coulomb_summary(check)}
 
+    def discrete_loads(self, domain: Domain) -> dict:
+        """The case's loads in the form the force solve takes (stress or tractions)."""
+        m = self.case.model
+        if m.probe is not None:
+            return {"tractions": probes.tractions(domain, self.probe_geometry(domain))}
+        if m.loading.kind == "uniform":
+            s = m.loading.stress
+            return {"stress": [s.xx, s.yy, s.xy]}
+        curved = {p.part for p in domain.pieces if isinstance(p, Arc)}
+        return {"tractions": {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
+                              for part, t in traction_tables(self.case).items()}}
+
+    def discrete(self, result: RunResult) -> None:
+        """Grain-scale forces, loop potentials, discrete Airy function (theory.md §9) and,
+        when asked, the comparison of continuum and coarse-grained discrete stress."""
+        from . import discrete as dm
+        from .comparison import compare_stress
+
+        spec = self.case.model.discrete
+        net = self.network(result.fabric)
+        packing = self.context.packing
+        from_file = packing.has_forces and spec.use_file
+        if from_file:
+            forces = dm.forces_from_file(net, mu=packing.mu)
+        elif self.case.model.loading is not None and self.case.model.loading.kind == "packing":
+            raise LoadingError('[discrete] with [loading] kind = "packing" needs the packing\'s '
+                               "own forces (use_file = true and a packing with forces)")
+        else:
+            forces = dm.solve_forces(net, domain=result.domain, mu=packing.mu,
+                                     boundary=spec.boundary, window=spec.window,
+                                     **self.discrete_loads(result.domain))
+        result.forces = forces
+        result.extra["discrete"] = dm.discrete_report(forces)
+        if not spec.compare or result.solution is None:
+            return
+        kernel = getattr(result.fabric, "kernel", None)
+        if kernel is None:
+            raise FabricError("[discrete] compare needs a grain-scale fabric estimator (loop or "
+                              "contact), whose kernel coarse-grains the discrete stress too")
+        comparison = compare_stress(forces, kernel, result.solution.stress, result.domain,
+                                    spec.samples)
+        comparison["M"] = float(getattr(result.fabric, "M", float("nan")))
+        if spec.sweep:
+            comparison["sweep"] = [self._sweep_point(result, forces, M) for M in spec.sweep]
+        result.extra["comparison"] = comparison
+
+    def _sweep_point(self, result: RunResult, forces, M: float) -> dict:
+        """Re-estimate the fabric with M grains per neighbourhood, re-solve the continuum
+        problem on the same domain and loads, and compare again."""
+        from .comparison import compare_stress
+
+        m = self.case.model
+        if "window" not in type(self.case.params["fabric"]).model_fields:
+            raise CaseError(f"[discrete] sweep varies M, but the fabric estimator "
+                            f"{m.fabric.estimator!r} has no window key", source=self.case.source,
+                            key="discrete.sweep")
+        params = self.case.params["fabric"].model_copy(update={"window": float(M),
+                                                               "width": None})
+        est = self.registry.get("fabric", m.fabric.estimator)()
+        fabric = est.estimate(params, self.context)
+        problem = self.problem(result.domain, fabric, result.problem.boundary)
+        backend = self.registry.get("backend", m.solver.backend)()
+        solution = backend.solve(problem, self.case.params["solver"])
+        c = compare_stress(forces, fabric.kernel, solution.stress, result.domain,
+                           m.discrete.samples)
+        return {"M": float(M), "kernel_width": c["kernel_width"],
+                "sigma_l2_rel": c["sigma_l2_rel"], "xx": c["xx"], "yy": c["yy"], "xy": c["xy"],
+                "by_distance_from_boundary": c["by_distance_from_boundary"]}
+
     def run(self, out: str | Path | None = None, write: bool = True) -> RunResult:
         case = self.case
         m = case.model
@@ -310,6 +383,9 @@ class Runner:
                 if m.packing is not None:
                     with self.stage(result, "coulomb"):
                         self.coulomb(result)
+            if m.discrete is not None:
+                with self.stage(result, "discrete"):
+                    self.discrete(result)
         except StressgeoError as exc:
             result.error = exc
         if self.reused:

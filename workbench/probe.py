@@ -56,29 +56,50 @@ def geometry(domain: Domain, side: str, width: float, force: float,
 
 
 def boundary_data(domain: Domain, g: ProbeGeometry) -> TractionBoundaryData:
-    """Patch pressure P = force/width on the loaded side; on the opposite side a linear
-    pressure p(a) = force/L + b (a - a_mid), with b fixing the moment, so the loads balance."""
-    opposite = SIDES[g.side][3]
-    length = g.a1 - g.a0
-    mid = 0.5 * (g.a0 + g.a1)
-    slope = 12.0 * g.force * (g.centre - mid) / length**3
-    pressure = g.force / g.width
+    """Boundary data of the probe's balanced loads (see tractions)."""
+    return TractionBoundaryData(domain, tractions(domain, g))
 
-    def patch(points, piece: Piece, u):
-        a = points[:, g.along]
-        on = np.abs(a - g.centre) <= 0.5 * g.width
-        return pressure * on[:, None] * piece.normal(u)
 
-    def reaction(points, piece: Piece, u):
-        a = points[:, g.along]
-        return (g.force / length + slope * (a - mid))[:, None] * piece.normal(u)
+class PatchPressure:
+    """Pressure P on |a - centre| ≤ width/2 of the loaded side, pushing into the layer."""
 
-    edge_pts = g.point(np.array([g.centre - 0.5 * g.width, g.centre + 0.5 * g.width]),
-                       np.zeros(2))
-    loaded = next(p for p in domain.pieces if p.part == g.side)
-    cuts, _ = loaded.locate(edge_pts)
-    return TractionBoundaryData(domain, {g.side: patch, opposite: reaction},
-                                breakpoints={g.side: list(cuts)})
+    def __init__(self, g: ProbeGeometry):
+        self.g = g
+        self.pressure = g.force / g.width
+
+    def __call__(self, points, piece: Piece, u):
+        a = points[:, self.g.along]
+        on = np.abs(a - self.g.centre) <= 0.5 * self.g.width
+        return self.pressure * on[:, None] * piece.normal(u)
+
+    def breakpoints(self, piece: Piece) -> list[float]:
+        """The patch edges on the piece (so integrals across the jumps stay exact)."""
+        g = self.g
+        edges = g.point(np.array([g.centre - 0.5 * g.width, g.centre + 0.5 * g.width]),
+                        np.zeros(2))
+        u, dist = piece.locate(edges)
+        return [float(v) for v, d in zip(u, dist, strict=True) if d < 1e-9 * piece.length]
+
+
+class LinearReaction:
+    """The opposite side's pressure p(a) = force/L + b (a - a_mid) that balances the patch's
+    force and moment."""
+
+    def __init__(self, g: ProbeGeometry):
+        self.g = g
+        length = g.a1 - g.a0
+        self.mid = 0.5 * (g.a0 + g.a1)
+        self.mean = g.force / length
+        self.slope = 12.0 * g.force * (g.centre - self.mid) / length**3
+
+    def __call__(self, points, piece: Piece, u):
+        a = points[:, self.g.along]
+        return (self.mean + self.slope * (a - self.mid))[:, None] * piece.normal(u)
+
+
+def tractions(domain: Domain, g: ProbeGeometry) -> dict:
+    """The probe's balanced loads by part: patch on the loaded side, reaction opposite."""
+    return {g.side: PatchPressure(g), SIDES[g.side][3]: LinearReaction(g)}
 
 
 def default_depths(g: ProbeGeometry) -> list[float]:

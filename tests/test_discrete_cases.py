@@ -1,0 +1,72 @@
+"""[discrete] end to end: grain forces, discrete Airy function, comparison with the continuum."""
+
+import numpy as np
+import pytest
+
+from workbench import load_case, run_case
+from workbench.errors import CaseError
+
+from .conftest import read_case
+
+
+@pytest.fixture(scope="module")
+def uniaxial():
+    res = run_case(load_case(read_case("discrete-uniaxial.toml")), write=False)
+    assert res.ok, res.error
+    return res.report()
+
+
+def test_isostatic_forces_balance_and_airy_is_single_valued(uniaxial):
+    d = uniaxial["discrete"]
+    assert d["isostatic"] and d["residual"] < 1e-10 and d["psi_mismatch"] < 1e-10
+    assert d["newton_equations"] == d["contact_unknowns"]  # isostatic: the count is square
+    # global balance of the boundary loads, to round-off against a total load of order 60
+    assert np.abs(d["net_boundary_force"]).max() < 1e-9
+    assert abs(d["net_boundary_moment"]) < 1e-7
+    # Love–Weber mean stress: the applied uniaxial compression
+    np.testing.assert_allclose(d["mean_stress"], [0.0, 1.0, 0.0], atol=0.02)
+
+
+def test_comparison_numbers_are_reported(uniaxial):
+    c = uniaxial["comparison"]
+    assert c["sigma_l2_rel"] > 0 and {"xx", "yy", "xy"} <= c.keys()
+    bands = c["by_distance_from_boundary"]
+    assert sum(b["points"] for b in bands) == c["points"]
+    # the coarse-grained stress falls off near the boundary (grains outside are missing)
+    assert bands[0]["sigma_l2_rel"] > bands[-1]["sigma_l2_rel"]
+    assert [s["M"] for s in c["sweep"]] == [10.0, 40.0]
+    assert all(s["kernel_width"] > 0 for s in c["sweep"])
+    # kernel width grows like √M (M = φ_n w²)
+    w = {s["M"]: s["kernel_width"] for s in c["sweep"]}
+    assert w[40.0] / w[10.0] == pytest.approx(2.0, rel=1e-9)
+
+
+def test_point_load_case_runs_end_to_end():
+    res = run_case(load_case(read_case("discrete-point-load.toml")), write=False)
+    assert res.ok, res.error
+    rep = res.report()
+    assert rep["discrete"]["residual"] < 1e-10 and rep["discrete"]["psi_mismatch"] < 1e-10
+    # the patch's force spread over the 100-wide layer: mean σ_yy = 10 / 100
+    assert rep["discrete"]["mean_stress"][1] == pytest.approx(0.1, rel=0.1)
+    assert rep["comparison"]["sigma_l2_rel"] is not None
+    assert "response" in rep["classification"]
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    ({"packing": None}, "[discrete] needs a [packing] section"),
+    ({"solver": None}, "compare = true needs a [solver]"),
+    ({"loading": {"kind": "exact", "psi": "x*y"}}, "needs physical loads"),
+    ({"discrete": {"boundary": "sideways"}}, "[discrete] boundary"),
+])
+def test_discrete_case_errors(edit, fragment):
+    case = read_case("discrete-uniaxial.toml")
+    for k, v in edit.items():
+        if v is None:
+            case.pop(k)
+        elif k == "discrete":
+            case[k] = {**case[k], **v}
+        else:
+            case[k] = v
+    with pytest.raises(CaseError) as info:
+        load_case(case)
+    assert fragment in str(info.value)
