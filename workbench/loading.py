@@ -153,6 +153,20 @@ class TractionBoundaryData(BoundaryData):
                 f"∮|t| ds = {scale:.6g}); both must vanish for a stress field to exist "
                 "(theory.md §5)")
         self.load_scale = scale
+        self._gauge = (0.0, np.zeros(2))
+        self._gauge = self._affine_gauge()
+
+    def _affine_gauge(self) -> tuple[float, np.ndarray]:
+        """The affine function a + b·r closest to the boundary ψ (least squares along the
+        boundary). It carries no stress; subtracting it keeps ψ near zero, whichever corner
+        the integration starts from, so pictures of ψ show its stress-bearing part."""
+        u = np.linspace(0.0, 1.0, 65)[:-1] + 0.5 / 64
+        pts = np.concatenate([p.point(u) for p in self.pieces])
+        w = np.concatenate([np.full(len(u), p.length / len(u)) for p in self.pieces])
+        psi, _ = self.evaluate(pts)
+        A = np.column_stack([np.ones(len(pts)), pts]) * np.sqrt(w)[:, None]
+        coef, *_ = np.linalg.lstsq(A, psi * np.sqrt(w), rcond=None)
+        return float(coef[0]), coef[1:]
 
     def _integrand(self, piece: Piece, u: np.ndarray) -> np.ndarray:
         pts = piece.point(u)
@@ -196,7 +210,8 @@ class TractionBoundaryData(BoundaryData):
             r = piece.point(u_of[sel])
             grad[sel] = g
             psi[sel] = (r * g).sum(axis=1) - I[:, 2]
-        return psi, grad
+        a, b = self._gauge
+        return psi - a - points @ b, grad - b
 
 
 def uniform_stress_psi(xx: float, yy: float, xy: float) -> ScalarField:

@@ -43,8 +43,11 @@ def _panel_image(path: Path, grid, fields: dict[str, np.ndarray], title: str) ->
         plotter.subplot(k // cols, k % cols)
         g = grid.copy()
         g.point_data[name] = values
-        plotter.add_mesh(g, scalars=name, cmap="RdBu_r" if "sigma" in name else "viridis",
-                         show_scalar_bar=True, scalar_bar_args={"title": name, "n_labels": 4,
+        diverging = "sigma" in name
+        top = float(np.nanmax(np.abs(values))) if diverging else None
+        plotter.add_mesh(g, scalars=name, cmap="RdBu_r" if diverging else "viridis",
+                         clim=[-top, top] if diverging and top > 0 else None,
+                         show_scalar_bar=True, scalar_bar_args={"title": name, "n_labels": 5,
                                                                 "fmt": "%.3g"})
         plotter.add_text(f"{title}: {name}", font_size=9)
         plotter.view_xy()
