@@ -70,3 +70,23 @@ def test_discrete_case_errors(edit, fragment):
     with pytest.raises(CaseError) as info:
         load_case(case)
     assert fragment in str(info.value)
+
+
+def test_dem_packing_with_its_own_forces_against_the_continuum():
+    """The LAMMPS packing jammed at P = 5 (periodic, no gravity): its own forces are
+    balanced, its Love–Weber stress is LAMMPS's own pressure tensor (pxx 5.0990,
+    pyy 4.9010, from LAMMPS's virial, tests/data/lammps-periodic/README.txt), and the
+    continuum solve loaded by the forces its boundary cuts tracks the coarse-grained DEM
+    stress."""
+    res = run_case(load_case(read_case("discrete-dem.toml")), write=False)
+    assert res.ok, res.error
+    rep = res.report()
+    d = rep["discrete"]
+    assert d["method"] == "from file" and d["residual"] < 1e-7 and d["psi_mismatch"] < 1e-6
+    assert d["tensile_fraction"] == 0.0          # DEM contacts only push
+    np.testing.assert_allclose(d["mean_stress"][:2], [5.0990, 4.9010], atol=5e-4)
+    assert rep["boundary_loads"]["balance_correction"] < 1e-2
+    c = rep["comparison"]
+    print("DEM comparison:", c["sigma_l2_rel"], c["by_distance_from_boundary"])
+    assert c["sigma_l2_rel"] < 0.15
+    assert rep["network"]["euler_ok"]

@@ -406,6 +406,8 @@ class ForceSolution:
         """Total boundary force Σ_b f^b and moment Σ_b r^b × f^b on the system (both vanish
         for an equilibrated system: the sum of all Newton equations)."""
         b = self.boundary
+        if len(b) == 0:  # no boundary contacts (a periodic packing's own forces)
+            return np.zeros(2), 0.0
         c = self.network.packing.centers
         r = c[b.grain] + b.arm
         return b.force.sum(0), float(_cross(r - r.mean(0), b.force).sum())
