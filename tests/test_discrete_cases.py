@@ -6,7 +6,7 @@ import pytest
 from workbench import load_case, run_case
 from workbench.errors import CaseError
 
-from .conftest import read_case
+from .conftest import CASES, read_case
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_dem_packing_with_its_own_forces_against_the_continuum():
     pyy 4.9010, from LAMMPS's virial, tests/data/lammps-periodic/README.txt), and the
     continuum solve loaded by the forces its boundary cuts tracks the coarse-grained DEM
     stress."""
-    res = run_case(load_case(read_case("discrete-dem.toml")), write=False)
+    res = run_case(CASES / "discrete-dem.toml", write=False)
     assert res.ok, res.error
     rep = res.report()
     d = rep["discrete"]
