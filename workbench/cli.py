@@ -26,6 +26,14 @@ def _cmd_run(args) -> int:
         line += f"; psi_l2_rel {result.errors['psi_l2_rel']:.3g}, " \
                 f"sigma_l2_rel {result.errors['sigma_l2_rel']:.3g}"
     print(line)
+    disc, comp = result.extra.get("discrete"), result.extra.get("comparison")
+    if disc:
+        print(f"grains: {disc['method']}, residual {disc['residual']:.2g}, discrete Airy "
+              f"mismatch {disc['psi_mismatch']:.2g}, mean stress "
+              f"[{', '.join(f'{v:.4g}' for v in disc['mean_stress'])}]")
+    if comp and comp.get("sigma_l2_rel") is not None:
+        print(f"continuum against coarse-grained discrete stress: relative L2 "
+              f"{comp['sigma_l2_rel']:.3g}")
     print(f"wrote {', '.join(p.name for p in result.outputs)} in {outdir}")
     if not result.ok:
         print(f"error: {result.error}", file=sys.stderr)
