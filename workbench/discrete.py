@@ -77,7 +77,7 @@ from scipy.sparse.linalg import lsmr, splu
 
 from .domain import Domain, Piece, Segment, polygon_area
 from .errors import LoadingError, PackingError
-from .network import ContactNetwork, _box_lengths, _faces, minimum_image
+from .network import ContactNetwork, _box_lengths, minimum_image
 
 __all__ = ["BoundaryContacts", "ForceSolution", "Potentials", "solve_forces",
            "forces_from_file", "loop_potentials", "love_weber_stress", "loop_sides",
@@ -702,24 +702,10 @@ def as_xx_yy_xy(S: np.ndarray) -> list[float]:
 # ----------------------------------------------------------------------------- potentials
 def loop_sides(net: ContactNetwork) -> np.ndarray:
     """For every loop incidence (CSR entry of net.loop_contacts): +1 if the loop lies left of
-    the branch i → j of its contact (half-edge i → j), -1 if right. Recomputed by the same
-    half-edge walk that found the loops (network.py), and checked against it."""
-    p = net.packing
-    i, j = net.pairs[:, 0], net.pairs[:, 1]
-    off_i, _ = _arms(net)
-    f = _faces(p.n_grains, i, j, net.branch, off_i, p.centers)
-    label, nf = f["label"], f["nf"]
-    scale = float(np.median(np.hypot(*net.branch.T))) if net.N_C else 1.0
-    contractible = np.hypot(*f["closure"].T) < 1e-6 * scale * np.maximum(f["size"], 1)
-    bounded = contractible & (f["area"] > 0)
-    new_id = -np.ones(nf, np.int64)
-    new_id[bounded] = np.arange(int(bounded.sum()))
-    lab = new_id[label]
-    he = np.nonzero(lab >= 0)[0]
-    he = he[np.argsort(lab[he], kind="stable")]
-    if len(he) != len(net.loop_contacts) or np.any(f["contact"][he] != net.loop_contacts):
-        raise PackingError("internal: the loop walk does not reproduce the network's loops")
-    return np.where(he % 2 == 0, 1, -1)
+    the branch i → j of its contact, -1 if right (recorded by the network's face walk)."""
+    if net.loop_sides is None:
+        raise PackingError("internal: the contact network carries no loop orientations")
+    return net.loop_sides
 
 
 @dataclass

@@ -151,7 +151,9 @@ class ContactNetwork:
     Loops (ℓ = 0..N_L-1), in CSR form over their contacts: ``loop_ptr`` (N_L+1,),
     ``loop_contacts`` (entries,) contact indices, ``loop_t`` (entries, 2) t^c_ℓ = r^c - r^ℓ;
     ``loop_centers`` r^ℓ (N_L, 2), ``loop_z`` z^ℓ, ``loop_area`` (area of the polygon of grain
-    centres) and ``loop_sum`` S^ℓ = Σ_c t t (N_L, 2, 2), so that F^ℓ = S^ℓ / z^ℓ.
+    centres) and ``loop_sum`` S^ℓ = Σ_c t t (N_L, 2, 2), so that F^ℓ = S^ℓ / z^ℓ;
+    ``loop_sides`` (entries,) +1 where the loop lies left of its contact's branch i → j (the
+    half-edge i → j bounds it), -1 where right: the orientation loop potentials need (§9).
     """
 
     packing: Packing
@@ -178,6 +180,7 @@ class ContactNetwork:
     crossings_dropped: int
     rattler_rounds: int
     boundary_length: float = 0.0   # total length of the faces that are not loops
+    loop_sides: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ counts
@@ -481,7 +484,7 @@ def build_network(packing: Packing, *, tolerance: float = 1e-6, min_contacts: in
         loop_area=f["area"][bounded], loop_sum=S, n_components=n_components,
         n_outer_faces=n_outer, n_noncontractible=n_noncontr, crossings_found=cross_orig,
         crossings_dropped=dropped, rattler_rounds=rounds,
-        boundary_length=boundary_length,
+        boundary_length=boundary_length, loop_sides=np.where(he % 2 == 0, 1, -1),
         info={"contacts_from": origin, "duplicate_contacts": int(ndup),
               "crossing_examples": [[[int(gi[a]), int(gj[a])], [int(gi[d]), int(gj[d])]]
                                     for a, d in cross_orig[:5]]})
