@@ -232,15 +232,7 @@ def solve_system(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     rhs_v = -fvec[interior]
     K = sps.bmat([[M, A[:, interior]], [L[interior, :], None]], format="csr")
     rhs = np.concatenate([rhs_q, rhs_v])
-    # interleave unknowns and equations per node: w_i -> 2i, ψ_i -> 2i + 1
-    key = np.concatenate([2 * np.arange(N), 2 * interior + 1])
-    perm = np.argsort(key, kind="stable")
-    K = K[perm][:, perm].tocsc()
-    x, residual, info = _linear_solve(K, rhs[perm], params)
-    sol = np.empty_like(x)
-    sol[perm] = x
-    w = sol[:N]
-    psi[interior] = sol[N:]
+    w, psi[interior], residual, info = _solve_interleaved(K, rhs, N, interior, params)
     return w, psi, residual, K.shape[0], info
 
 
@@ -300,16 +292,10 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     Kc = K[keep_rows]
     b = rhs[keep_rows] - Kc[:, NS + np.nonzero(bd)[0]] @ g_b
     Kc = Kc[:, keep_cols]
-    key = np.concatenate([2 * np.arange(NS), 2 * inner + 1])  # interleave (w_i, ψ_i)
-    perm = np.argsort(key, kind="stable")
-    Kc = Kc[perm][:, perm].tocsc()
-    x, _, info = _linear_solve(Kc, b[perm], params)
-    sol = np.empty_like(x)
-    sol[perm] = x
+    w_s, psi_s[inner], _, info = _solve_interleaved(Kc, b, NS, inner, params)
     w = np.zeros(N)
     psi = np.zeros(N)
-    w[skel] = sol[:NS]
-    psi_s[inner] = sol[NS:]
+    w[skel] = w_s
     psi[skel] = psi_s
     xS = np.concatenate([w[disc.dofs[:, Is]], psi[disc.dofs[:, Is]]], axis=1)
     xB = X[:, :, 2 * ns] - np.einsum("ebs,es->eb", X[:, :, :2 * ns], xS)
@@ -339,6 +325,18 @@ def full_residual(disc, Mv, Av, Lv, fvec, bvec, g_b, w, psi) -> float:
     b = np.concatenate([bvec - lift, -fvec[inner]])
     r = np.concatenate([rq - bvec, rv[inner] + fvec[inner]])
     return float(np.linalg.norm(r) / max(np.linalg.norm(b), 1e-300))
+
+
+def _solve_interleaved(K, rhs: np.ndarray, n_w: int, psi_nodes: np.ndarray, params):
+    """Solve K x = rhs with unknowns and equations interleaved per node (w_i, ψ_i), which
+    keeps the LU fill of the saddle-point matrix low; x = [w (n_w), ψ at psi_nodes].
+    Returns w, ψ, the residual and the solver info."""
+    key = np.concatenate([2 * np.arange(n_w), 2 * psi_nodes + 1])
+    perm = np.argsort(key, kind="stable")
+    x, residual, info = _linear_solve(K[perm][:, perm].tocsc(), rhs[perm], params)
+    sol = np.empty_like(x)
+    sol[perm] = x
+    return sol[:n_w], sol[n_w:], residual, info
 
 
 def _linear_solve(K, b: np.ndarray, params: MFEMParams) -> tuple[np.ndarray, float, dict]:
