@@ -10,6 +10,7 @@ naming the file, the line and what was expected.
 from __future__ import annotations
 
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -291,7 +292,7 @@ def test_lammps_pair_and_table_pair_give_the_same_real_packing():
 
 
 def test_imported_packings_give_the_same_network_and_satisfy_euler():
-    network = pytest.importorskip("workbench.network")
+    from workbench import network
     a = load(LammpsDumpSource, LMP, atoms="pack2d.atoms", contacts="pack2d.contacts",
              columns=LMP_COLUMNS)
     b = load(TableSource, LMP, grains="pack2d_grains.txt", contacts="pack2d_contacts.csv",
@@ -585,7 +586,7 @@ def test_regenerate_lammps_data(tmp_path):
     """Re-run in.pack2d with LAMMPS (needs `pip install 'lammps[mpi]'`) and check the output."""
     lmp = shutil.which("lmp") or str(Path(sys.executable).with_name("lmp"))
     if not Path(lmp).exists():
-        pytest.skip("LAMMPS (lmp) is not installed")
+        pytest.fail("LAMMPS (lmp) is not installed: pip install -e '.[dem]'")
     sys.path.insert(0, str(LMP))
     try:
         import make_data
@@ -645,3 +646,18 @@ def test_case_file_contract_loads_relative_to_the_case(tmp_path):
     (tmp_path / "bad.toml").write_text(CASE.format(extra='nz = "c_2[3]"'))
     with pytest.raises(CaseError, match=r"\[packing.columns\] nz: unknown key"):
         load_case(tmp_path / "bad.toml")
+
+
+@pytest.mark.slow
+def test_regenerate_periodic_lammps_packing(tmp_path):
+    """Re-run tests/data/lammps-periodic/in.periodic (about a minute): LAMMPS is
+    deterministic on one process, so the dumps come out byte for byte as committed."""
+    lmp = shutil.which("lmp") or str(Path(sys.executable).with_name("lmp"))
+    if not Path(lmp).exists():
+        pytest.fail("LAMMPS (lmp) is not installed: pip install -e '.[dem]'")
+    src = LMP.parent / "lammps-periodic"
+    shutil.copy(src / "in.periodic", tmp_path / "in.periodic")
+    subprocess.run([lmp, "-in", "in.periodic", "-log", "none", "-screen", "none"],
+                   cwd=tmp_path, check=True)
+    for name in ("pack.atoms", "pack.contacts"):
+        assert (tmp_path / name).read_bytes() == (src / name).read_bytes(), name
