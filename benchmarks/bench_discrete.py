@@ -12,6 +12,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from stressgeo_plugins.sources.synthetic import make_synthetic
 from workbench.cg_stress import CGStress
@@ -50,4 +51,10 @@ def run(n: int) -> None:
 
 if __name__ == "__main__":
     for n in [int(a) for a in sys.argv[1:]] or [10_000, 100_000]:
+        run(n)
+
+
+@pytest.mark.slow
+def test_discrete_solve_times():
+    for n in (10_000, 100_000):
         run(n)

@@ -23,6 +23,8 @@ from __future__ import annotations
 import argparse
 import time
 
+import pytest
+
 from workbench import load_case, run_case
 
 PSI = "exp(0.5*x)*cos(y) + x**2*y"
@@ -56,10 +58,10 @@ def measure(c: dict, repeat: int = 3) -> dict:
     return best
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer rows")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     measure(case([0, 0, 1, 1], ISO, 0.25, 2), repeat=1)  # warm-up: imports, MFEM init
     head = (f"{'problem':<11} {'p':>2} {'h':>7} {'elems':>6} {'dofs':>7} {'setup s':>8} "
             f"{'asm s':>7} {'solve s':>8} {'stage s':>8} {'psi err':>9} {'sigma err':>9}")
@@ -96,3 +98,8 @@ def _print(name, p, h, r) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+@pytest.mark.slow
+def test_mfem_error_versus_time():
+    main([])

@@ -11,6 +11,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from stressgeo_plugins.fabric.loop import loop_field, resolve_width
 from stressgeo_plugins.sources.synthetic import make_synthetic
@@ -59,3 +60,8 @@ def main(sizes):
 
 if __name__ == "__main__":
     main([int(a) for a in sys.argv[1:]] or [10_000, 100_000])
+
+
+@pytest.mark.slow
+def test_network_build_times():
+    main([10_000, 100_000])
