@@ -135,3 +135,15 @@ def test_png_pictures(tmp_path):
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert Path(tmp_path / "solution.vtu").exists()
+
+
+def test_packing_cases_also_draw_the_contact_network(tmp_path):
+    from workbench import load_case, run_case
+
+    case = read_case("synthetic-striped.toml")
+    case["output"] = {"formats": ["png"], "dir": str(tmp_path)}
+    res = run_case(load_case(case))
+    assert res.ok, res.error
+    data = (tmp_path / "network.png").read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert (tmp_path / "fabric.png").exists() and not (tmp_path / "stress.png").exists()

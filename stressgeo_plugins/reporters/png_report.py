@@ -57,9 +57,54 @@ def _panel_image(path: Path, grid, fields: dict[str, np.ndarray], title: str) ->
     return path
 
 
+def _network_image(path: Path, result) -> Path:
+    """The force-bearing contact network over the continuum domain: branch vectors as
+    lines, coloured by the contact force magnitude when forces are known (the solved grain
+    forces of [discrete], else the packing's own), the domain's outline on top."""
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    net = result.fabric.network
+    centres = net.packing.centers
+    start = centres[net.pairs[:, 0]]
+    end = start + net.branch                      # minimum image: no lines across the box
+    pts = np.column_stack([np.concatenate([start, end]), np.zeros(2 * net.N_C)])
+    lines = np.column_stack([np.full(net.N_C, 2), np.arange(net.N_C),
+                             np.arange(net.N_C) + net.N_C]).ravel()
+    mesh = pv.PolyData(pts, lines=lines)
+    forces = None
+    sol = result.forces
+    if sol is None and net.packing.forces is not None:
+        from workbench.discrete import forces_from_file
+
+        sol = forces_from_file(net)
+    if sol is not None:
+        forces = np.hypot(*sol.forces.T)
+    plotter = pv.Plotter(off_screen=True, window_size=(1100, 900))
+    if forces is not None:
+        mesh.cell_data["|f|"] = forces
+        plotter.add_mesh(mesh, scalars="|f|", cmap="inferno_r", line_width=2,
+                         clim=[0, float(np.percentile(forces, 99))],
+                         scalar_bar_args={"title": "|f|", "fmt": "%.3g"})
+    else:
+        plotter.add_mesh(mesh, color="black", line_width=1)
+    if result.domain is not None:
+        outline = result.domain.outline(0)
+        ring = np.column_stack([np.vstack([outline, outline[:1]]), np.zeros(len(outline) + 1)])
+        plotter.add_mesh(pv.lines_from_points(ring), color="royalblue", line_width=3)
+    plotter.add_text(f"{result.case.name}: contact network ({net.N_C} contacts, "
+                     f"{net.N_L} loops)", font_size=10)
+    plotter.view_xy()
+    plotter.camera.tight(padding=0.03)
+    atomic_write(path, lambda tmp: plotter.screenshot(str(tmp)))
+    plotter.close()
+    return path
+
+
 class PNGReporter(Reporter):
     name = "png"
-    description = "stress.png and fabric.png, rendered off-screen with pyvista"
+    description = ("stress.png, fabric.png and, for packings, network.png, rendered off-screen "
+                   "with pyvista")
 
     def write(self, result, outdir: Path, params) -> list[Path]:
         outdir = Path(outdir)
@@ -80,6 +125,8 @@ class PNGReporter(Reporter):
             fab = {"Fxx": F[:, 0, 0], "Fyy": F[:, 1, 1], "Fxy": F[:, 0, 1],
                    "lambda_min/lambda_max": lmin / np.where(lmax != 0, lmax, 1.0)}
             written.append(_panel_image(outdir / "fabric.png", grid, fab, result.case.name))
+        if getattr(result.fabric, "network", None) is not None:
+            written.append(_network_image(outdir / "network.png", result))
         return written
 
 
