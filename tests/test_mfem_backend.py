@@ -12,6 +12,7 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -422,3 +423,22 @@ def test_static_condensation_matches_full_solve():
     assert np.allclose(cond.solution.w_coef, full.solution.w_coef, rtol=0,
                        atol=1e-9 * np.abs(full.solution.w_coef).max())
     assert cond.solution.residual < 1e-10
+
+
+@pytest.mark.parametrize("fabric", [
+    {"Fxx": "1e-8*(1 + 0.3*x)", "Fxy": "1e-8*0.1*sin(y)", "Fyy": "1e-8*0.6"},
+    {"Fxx": "1e8*(1 + 0.3*x)", "Fxy": "1e8*0.1*sin(y)", "Fyy": "1e8*0.6"},
+    {"Fxx": "1 + 0.3*x", "Fxy": "0", "Fyy": "1e-6"},
+])
+def test_stability_under_fabric_magnitude_and_near_degenerate_anisotropy(fabric):
+    """cF solves like F for any c > 0, and λmin/λmax = 1e-6 loses no accuracy: p = 6 keeps
+    its σ error near 1e-8 (3.5e-9 for the unscaled fabric) and a residual near 1e-15."""
+    import tomllib
+
+    case = tomllib.loads((Path(__file__).parents[1] / "cases" / "mfem-aniso-mms.toml")
+                         .read_text())
+    case["fabric"] = {"estimator": "expression", **fabric}
+    res = run_case(load_case(case), write=False)
+    assert res.ok, res.error
+    assert res.solution.residual < 1e-12
+    assert res.errors["sigma_l2_rel"] < 2e-8
