@@ -119,3 +119,16 @@ def test_unbalanced_traction_rejected_by_check(tmp_path):
 def test_dict_cases_validate_too():
     with pytest.raises(CaseError, match=r"<case>: \[domain\]: missing required key"):
         load_case({"fabric": {"estimator": "expression", "Fxx": 1, "Fyy": 1}})
+
+
+def test_missing_optional_package_is_named_with_its_install_hint(tmp_path, monkeypatch):
+    from stressgeo_plugins.backends.mfem_backend import MFEMBackend
+    from stressgeo_plugins.reporters.png_report import PNGReporter
+
+    monkeypatch.setattr(PNGReporter, "requires", {"no_such_package_xyz": "pip install 'x[y]'"})
+    msg = error_of(tmp_path, GOOD.replace("[solver]", '[output]\nformats = ["png"]\n[solver]'))
+    assert "[output] formats" in msg and "reporter 'png' needs the Python package(s) " \
+        "no_such_package_xyz, which are not installed (pip install 'x[y]')" in msg
+    monkeypatch.setattr(MFEMBackend, "requires", {"no_such_package_xyz": "pip install 'x[y]'"})
+    msg = error_of(tmp_path, GOOD.replace('backend = "fd"', 'backend = "mfem"'))
+    assert "[solver] backend" in msg and "backend 'mfem' needs" in msg

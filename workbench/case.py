@@ -362,6 +362,15 @@ def _errors_to_message(exc: ValidationError, model: type[BaseModel],
     return "; ".join(lines), first_key or ""
 
 
+def _check_requirements(comp, key: str, source: str) -> None:
+    missing = comp.missing_requirements()
+    if missing:
+        pkgs = ", ".join(m for m, _ in missing)
+        hints = "; ".join(sorted({h for _, h in missing}))
+        raise CaseError(f"{KIND_TITLES[comp.kind]} {comp.name!r} needs the Python package(s) "
+                        f"{pkgs}, which are not installed ({hints})", source=source, key=key)
+
+
 def _validate_plugin(registry: Registry, kind: str, section: str, spec: PluginSection,
                      selector: str, source: str) -> tuple[type, Any]:
     name = getattr(spec, selector)
@@ -371,6 +380,7 @@ def _validate_plugin(registry: Registry, kind: str, section: str, spec: PluginSe
         raise CaseError(f"unknown {KIND_TITLES[kind]} {name!r}; available: "
                         f"{', '.join(registry.names(kind)) or 'none'}",
                         source=source, key=f"{section}.{selector}") from None
+    _check_requirements(comp, f"{section}.{selector}", source)
     try:
         params = comp.Params.model_validate(spec.plugin_keys)
     except ValidationError as exc:
@@ -434,6 +444,7 @@ def load_case(data: str | Path | dict, *, source: str | None = None,
             raise CaseError(f"unknown output format {fmt!r}; available: "
                             f"{', '.join(registry.names('reporter'))}",
                             source=src, key="output.formats")
+        _check_requirements(registry.get("reporter", fmt), "output.formats", src)
     _validate_tractions(case)
     return case
 

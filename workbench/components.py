@@ -77,6 +77,16 @@ class Component:
     name: ClassVar[str]
     description: ClassVar[str] = ""
     Params: ClassVar[type[Params]] = NoParams
+    #: Python packages the component imports when it runs, with the install hint for each
+    #: (checked, without importing, when a case names the component)
+    requires: ClassVar[dict[str, str]] = {}
+
+    @classmethod
+    def missing_requirements(cls) -> list[tuple[str, str]]:
+        """(package, install hint) for each required package that is not installed."""
+        from importlib.util import find_spec
+
+        return [(mod, hint) for mod, hint in cls.requires.items() if find_spec(mod) is None]
 
     @classmethod
     def parameter_summary(cls) -> dict[str, str]:

@@ -380,6 +380,7 @@ def _linear_solve(K, b: np.ndarray, params: MFEMParams) -> tuple[np.ndarray, flo
 
 class MFEMBackend(Backend):
     name = "mfem"
+    requires = {"mfem": "pip install 'stressgeo[mfem]'", "gmsh": "pip install 'stressgeo[mfem]'"}
     description = ("high-order H1 finite elements (mixed ψ, w = F:∇∇ψ form) on curved gmsh "
                    "meshes, MFEM spaces, sparse LU (scipy)")
     Params = MFEMParams

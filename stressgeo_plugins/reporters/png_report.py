@@ -103,6 +103,7 @@ def _network_image(path: Path, result) -> Path:
 
 class PNGReporter(Reporter):
     name = "png"
+    requires = {"pyvista": "pip install 'stressgeo[images]'"}
     description = ("stress.png, fabric.png and, for packings, network.png, rendered off-screen "
                    "with pyvista")
 
