@@ -281,8 +281,15 @@ def from_file(path: str | Path) -> Domain:
 def _mesh_geo_boundary(path: Path):
     import tempfile
 
-    import gmsh
     import meshio
+
+    from .errors import CaseError
+
+    try:
+        import gmsh
+    except ImportError:
+        raise CaseError(f"reading the gmsh script {str(path)!r} needs the Python package gmsh "
+                        "(pip install 'stressgeo[mfem]')", key="domain.file") from None
 
     gmsh.initialize(["-noenv"])
     try:
