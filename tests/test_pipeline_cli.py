@@ -147,3 +147,13 @@ def test_packing_cases_also_draw_the_contact_network(tmp_path):
     data = (tmp_path / "network.png").read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert (tmp_path / "fabric.png").exists() and not (tmp_path / "stress.png").exists()
+
+
+@pytest.mark.parametrize("source, key", [("lammps-dump", "atoms"), ("auto", "file")])
+def test_check_finds_a_missing_packing_file(tmp_path, source, key):
+    p = tmp_path / "c.toml"
+    p.write_text(f'[packing]\nsource = "{source}"\n{key} = "nowhere.dump"\n'
+                 '[fabric]\nestimator = "loop"\n[domain]\nshape = "packing"\n')
+    out = run_cli("check", str(p))
+    assert out.returncode == 2
+    assert f"[packing] {key}: no such file" in out.stderr and "nowhere.dump" in out.stderr

@@ -421,7 +421,20 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
 
 
 def check_case(case: Case) -> None:
-    """Validation beyond the schema that is cheap: the loads' equilibrium."""
+    """Validation beyond the schema that is cheap: the packing files exist, the loads'
+    equilibrium."""
+    spec = case.model.packing
+    if spec is not None:
+        comp = default_registry().get("packing", spec.source)
+        params = case.params["packing"]
+        for key in ("file_param", "contacts_param"):
+            name = getattr(comp, key, None)
+            value = getattr(params, name, None) if name else None
+            if isinstance(value, str):
+                path = Path(value) if Path(value).is_absolute() else case.base_dir / value
+                if not path.is_file():
+                    raise CaseError(f"no such file {str(path)!r}", source=case.source,
+                                    key=f"packing.{name}")
     if case.model.loading is not None and case.model.loading.kind == "traction" \
             and case.model.domain.shape != "packing":
         Runner(case).boundary_data(case.domain())

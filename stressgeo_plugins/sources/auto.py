@@ -76,6 +76,8 @@ class AutoSource(PackingSource):
     name = "auto"
     description = "picks the importer that recognises the file's content"
     Params = AutoParams
+    file_param = "file"
+    contacts_param = "contacts"
 
     def load(self, params: AutoParams, context: Context) -> Packing:
         path = context.resolve(params.file)
