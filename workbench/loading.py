@@ -105,64 +105,75 @@ class ExpressionTraction:
 
 
 class TractionBoundaryData(BoundaryData):
-    """Boundary data integrated from tractions on a simply connected domain."""
+    """Boundary data integrated from tractions, loop by loop.
+
+    Each boundary loop (the outer boundary, and every hole) is integrated from its own start
+    and must be in equilibrium on its own. On a hole the result is known only up to an affine
+    function (``holes`` lists the loops where that freedom remains): the solve fixes it
+    (workbench.holes)."""
 
     GAUSS = 16
     SUBDIVISIONS = 32  # per piece as long as the domain's diameter; fewer for short pieces
 
     def __init__(self, domain: Domain, tractions: dict[str, TractionFn],
                  breakpoints: dict[str, list[float]] | None = None, tol: float = 1e-9):
-        if len(domain.loops) != 1:
-            raise LoadingError(f"tractions on a {domain.shape} (a domain with holes) need the "
-                               "Michell conditions on each hole, which are not implemented; "
-                               "use kind = \"exact\" or a simply connected domain")
         self.domain = domain
         self.tractions = tractions
-        self.pieces = domain.loops[0]
+        self.pieces = domain.pieces
+        self.loop_of_piece = np.concatenate([np.full(len(loop), k)
+                                             for k, loop in enumerate(domain.loops)])
+        self.holes = list(range(1, len(domain.loops)))
         self._xi, self._wq = np.polynomial.legendre.leggauss(self.GAUSS)
         self._xi = 0.5 * (self._xi + 1.0)
         self._wq = 0.5 * self._wq
         breakpoints = breakpoints or {}
         self._nodes, self._cum = [], []
-        total = np.zeros(3)
-        scale = 0.0
-        for piece in self.pieces:
-            own = getattr(tractions.get(piece.part), "breakpoints", None)
-            extra = [*breakpoints.get(piece.part, []), *(own(piece) if own else [])]
-            cuts = np.unique(np.clip([0.0, 1.0, *extra], 0, 1))
-            n_sub = int(np.clip(np.ceil(self.SUBDIVISIONS * piece.length / domain.diameter),
-                                4, self.SUBDIVISIONS))
-            nodes = np.unique(np.concatenate([np.linspace(a, b, n_sub + 1)
-                                              for a, b in zip(cuts[:-1], cuts[1:], strict=True)]))
-            a, b = nodes[:-1], nodes[1:]
-            q, absq = self._integrate(piece, a, b)
-            cum = total + np.concatenate([[np.zeros(3)], np.cumsum(q, axis=0)])
-            total = cum[-1]
-            scale += absq
-            self._nodes.append(nodes)
-            self._cum.append(cum)
-        self.net_force = np.array([total[1], -total[0]])  # ∮ t ds
-        self.net_moment = -total[2]                        # ∮ (x t_y - y t_x) ds
+        self.load_scale = 0.0
         size = max(domain.diameter, 1.0)
-        if np.hypot(*self.net_force) > tol * max(scale, 1e-300) or \
-                abs(self.net_moment) > tol * max(scale, 1e-300) * size:
-            fx, fy = (0.0 if abs(v) <= tol * scale else float(v) for v in self.net_force)
-            raise LoadingError(
-                f"the loads are not in equilibrium: net force (Fx, Fy) = ({fx:.6g}, {fy:.6g}) "
-                f"and net moment about the origin M = {self.net_moment:.6g} (total load "
-                f"∮|t| ds = {scale:.6g}); both must vanish for a stress field to exist "
-                "(theory.md §5)")
-        self.load_scale = scale
-        self._gauge = (0.0, np.zeros(2))
-        self._gauge = self._affine_gauge()
+        for k, loop in enumerate(domain.loops):
+            total = np.zeros(3)
+            scale = 0.0
+            for piece in loop:
+                own = getattr(tractions.get(piece.part), "breakpoints", None)
+                extra = [*breakpoints.get(piece.part, []), *(own(piece) if own else [])]
+                cuts = np.unique(np.clip([0.0, 1.0, *extra], 0, 1))
+                n_sub = int(np.clip(np.ceil(self.SUBDIVISIONS * piece.length / domain.diameter),
+                                    4, self.SUBDIVISIONS))
+                nodes = np.unique(np.concatenate([np.linspace(a, b, n_sub + 1) for a, b in
+                                                  zip(cuts[:-1], cuts[1:], strict=True)]))
+                q, absq = self._integrate(piece, nodes[:-1], nodes[1:])
+                cum = total + np.concatenate([[np.zeros(3)], np.cumsum(q, axis=0)])
+                total = cum[-1]
+                scale += absq
+                self._nodes.append(nodes)
+                self._cum.append(cum)
+            net_force = np.array([total[1], -total[0]])  # ∮ t ds
+            net_moment = -total[2]                        # ∮ (x t_y - y t_x) ds
+            if k == 0:
+                self.net_force, self.net_moment = net_force, net_moment
+            self.load_scale += scale
+            if np.hypot(*net_force) > tol * max(scale, 1e-300) or \
+                    abs(net_moment) > tol * max(scale, 1e-300) * size:
+                fx, fy = (0.0 if abs(v) <= tol * scale else float(v) for v in net_force)
+                where = "" if len(domain.loops) == 1 else \
+                    f" on the {'outer boundary' if k == 0 else 'hole'} (parts " \
+                    f"{', '.join(dict.fromkeys(p.part for p in loop))})"
+                raise LoadingError(
+                    f"the loads{where} are not in equilibrium: net force (Fx, Fy) = "
+                    f"({fx:.6g}, {fy:.6g}) and net moment about the origin M = "
+                    f"{net_moment:.6g} (total load ∮|t| ds = {scale:.6g}); both must vanish "
+                    "for a stress field to exist (theory.md §5)")
+        self._gauge = [(0.0, np.zeros(2))] * len(domain.loops)
+        self._gauge = [self._affine_gauge(k) for k in range(len(domain.loops))]
 
-    def _affine_gauge(self) -> tuple[float, np.ndarray]:
-        """The affine function a + b·r closest to the boundary ψ (least squares along the
-        boundary). It carries no stress; subtracting it keeps ψ near zero, whichever corner
-        the integration starts from, so pictures of ψ show its stress-bearing part."""
+    def _affine_gauge(self, loop: int) -> tuple[float, np.ndarray]:
+        """The affine function a + b·r closest to the loop's ψ (least squares along it). It
+        carries no stress; subtracting it keeps ψ near zero, whichever corner the integration
+        starts from, so pictures of ψ show its stress-bearing part."""
         u = np.linspace(0.0, 1.0, 65)[:-1] + 0.5 / 64
-        pts = np.concatenate([p.point(u) for p in self.pieces])
-        w = np.concatenate([np.full(len(u), p.length / len(u)) for p in self.pieces])
+        pieces = self.domain.loops[loop]
+        pts = np.concatenate([p.point(u) for p in pieces])
+        w = np.concatenate([np.full(len(u), p.length / len(u)) for p in pieces])
         psi, _ = self.evaluate(pts)
         A = np.column_stack([np.ones(len(pts)), pts]) * np.sqrt(w)[:, None]
         coef, *_ = np.linalg.lstsq(A, psi * np.sqrt(w), rcond=None)
@@ -185,7 +196,7 @@ class TractionBoundaryData(BoundaryData):
         return q, float((absv * w).sum())
 
     def integrals(self, k: int, u: np.ndarray) -> np.ndarray:
-        """The three running integrals from the walk's start to parameter u on piece k."""
+        """The three running integrals from its loop's start to parameter u on piece k."""
         nodes, cum = self._nodes[k], self._cum[k]
         m = np.clip(np.searchsorted(nodes, u, side="right") - 1, 0, len(nodes) - 2)
         q, _ = self._integrate(self.pieces[k], nodes[m], u)
@@ -204,14 +215,13 @@ class TractionBoundaryData(BoundaryData):
         for k in np.unique(k_of):
             sel = k_of == k
             piece = self.pieces[k]
-            # pieces of the global loop list and of loop 0 coincide (one loop)
             I = self.integrals(k, u_of[sel])
             g = I[:, :2]
             r = piece.point(u_of[sel])
-            grad[sel] = g
-            psi[sel] = (r * g).sum(axis=1) - I[:, 2]
-        a, b = self._gauge
-        return psi - a - points @ b, grad - b
+            a, b = self._gauge[self.loop_of_piece[k]]
+            grad[sel] = g - b
+            psi[sel] = (r * g).sum(axis=1) - I[:, 2] - a - r @ b
+        return psi, grad
 
 
 def uniform_stress_psi(xx: float, yy: float, xy: float) -> ScalarField:

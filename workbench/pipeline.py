@@ -26,6 +26,7 @@ from .domain import Arc, Domain
 from .errors import CaseError, FabricError, LoadingError, StressgeoError
 from .expressions import ScalarField, parse
 from .fabric import FabricField
+from .holes import solve_with_holes
 from .loading import (
     BoundaryData,
     ExactBoundaryData,
@@ -368,7 +369,8 @@ class Runner:
                     result.problem = self.problem(result.domain, result.fabric, boundary)
                 with self.stage(result, "solve"):
                     backend = self.registry.get("backend", m.solver.backend)()
-                    result.solution = backend.solve(result.problem, case.params["solver"])
+                    result.solution = solve_with_holes(backend, result.problem,
+                                                       case.params["solver"])
                 if result.problem.exact is not None:
                     with self.stage(result, "errors"):
                         result.errors = l2_errors(result.problem.exact, result.solution)
