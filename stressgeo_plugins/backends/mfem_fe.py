@@ -84,8 +84,10 @@ class TriangleBasis:
         """Basis values (n, ndof), gradients (n, ndof, 2) and Hessians (n, ndof, 3: ξξ, ξη,
         ηη) at reference points R (n, 2)."""
         val, grad, hess = self._modes(np.asarray(R, dtype=float))
-        return (val @ self.coef, np.einsum("nma,mk->nka", grad, self.coef),
-                np.einsum("nma,mk->nka", hess, self.coef))
+        # contractions over the modes as BLAS products (einsum here ran without BLAS)
+        return (val @ self.coef,
+                np.tensordot(grad, self.coef, axes=([1], [0])).transpose(0, 2, 1),
+                np.tensordot(hess, self.coef, axes=([1], [0])).transpose(0, 2, 1))
 
 
 def barycentric(R: np.ndarray) -> np.ndarray:
@@ -168,6 +170,9 @@ class Discretisation:
         if len(self.curved_edges):
             X = self._bend(X, mesher, lam)
         self.X = X
+        #: elements with a bent edge: only their map from the reference triangle is not affine
+        self.curved_elem = np.zeros(ne, dtype=bool)
+        self.curved_elem[self.edge_elem[self.curved_edges]] = True
         self.coords = np.empty((self.ndofs, 2))
         self.coords[self.dofs] = X
         self._set_mfem_nodes(mfem)
@@ -322,13 +327,16 @@ class Discretisation:
         A = np.stack([V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]], axis=-1)     # affine start
         Ainv, _ = inv2(A)
         R = np.einsum("nad,nd->na", Ainv, points - V[:, 0])
-        if len(self.curved_edges) == 0:
+        bent = np.nonzero(self.curved_elem[elems])[0]  # the affine start is exact elsewhere
+        if len(bent) == 0:
             return R
+        Rb, eb, pb = R[bent], elems[bent], points[bent]
         for _ in range(iters):
-            B, dB, _ = self.basis.eval(R)
-            g = self.geometry(elems, B, dB, shared=False)
-            step = np.einsum("nad,nd->na", g.Jinv, g.x - points)
-            R = R - step
+            B, dB, _ = self.basis.eval(Rb)
+            g = self.geometry(eb, B, dB, shared=False)
+            step = np.einsum("nad,nd->na", g.Jinv, g.x - pb)
+            Rb = Rb - step
             if np.abs(step).max() < 1e-14:
                 break
+        R[bent] = Rb
         return R
