@@ -471,8 +471,8 @@ def _validate_tractions(case: Case) -> None:
         except ValidationError as exc:
             msg, _ = _errors_to_message(exc, TractionSpec, ("loading", part))
             raise CaseError(msg, source=case.source) from None
-        curved = parts is not None and case.model.domain.shape != "packing" and any(
-            isinstance(p, domains.Arc) for p in case.domain().pieces if p.part == part)
+        curved = parts is not None and case.model.domain.shape != "packing" and \
+            part in case.domain().curved_parts
         for key in ("tx", "ty"):
             uses_theta = "theta" in {str(s) for s in
                                      parse_expression(getattr(spec, key),

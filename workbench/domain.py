@@ -126,6 +126,16 @@ class Domain:
         return tuple(p for loop in self.loops for p in loop)
 
     @property
+    def loop_index(self) -> np.ndarray:
+        """For each piece (in ``pieces`` order), the index of its boundary loop."""
+        return np.concatenate([np.full(len(loop), k) for k, loop in enumerate(self.loops)])
+
+    @property
+    def curved_parts(self) -> set[str]:
+        """Parts made of arcs (where tractions may use the polar angle theta)."""
+        return {p.part for p in self.pieces if isinstance(p, Arc)}
+
+    @property
     def parts(self) -> list[str]:
         names: list[str] = []
         for p in self.pieces:

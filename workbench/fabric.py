@@ -71,3 +71,9 @@ def eigenvalues(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mid = 0.5 * (a + c)
     rad = np.hypot(0.5 * (a - c), b)
     return mid - rad, mid + rad
+
+
+def spectral_norm(T: np.ndarray) -> np.ndarray:
+    """Largest |eigenvalue| of symmetric 2×2 tensors (N, 2, 2)."""
+    lmin, lmax = eigenvalues(T)
+    return np.maximum(np.abs(lmin), np.abs(lmax))

@@ -120,8 +120,7 @@ class TractionBoundaryData(BoundaryData):
         self.domain = domain
         self.tractions = tractions
         self.pieces = domain.pieces
-        self.loop_of_piece = np.concatenate([np.full(len(loop), k)
-                                             for k, loop in enumerate(domain.loops)])
+        self.loop_of_piece = domain.loop_index
         self.holes = list(range(1, len(domain.loops)))
         self._xi, self._wq = np.polynomial.legendre.leggauss(self.GAUSS)
         self._xi = 0.5 * (self._xi + 1.0)

@@ -22,7 +22,7 @@ from .cache import content_key, stage_cache
 from .case import Case, load_case, probe_misfit, traction_tables
 from .checks import l2_errors
 from .components import Context
-from .domain import Arc, Domain
+from .domain import Domain
 from .errors import CaseError, FabricError, LoadingError, StressgeoError
 from .expressions import ScalarField, parse
 from .fabric import FabricField
@@ -166,10 +166,13 @@ class Runner:
         if loading.kind == "uniform":
             s = loading.stress
             return ExactBoundaryData(uniform_stress_psi(s.xx, s.yy, s.xy))
-        curved = {p.part for p in domain.pieces if isinstance(p, Arc)}
-        tractions = {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
-                     for part, t in traction_tables(self.case).items()}
-        return TractionBoundaryData(domain, tractions)
+        return TractionBoundaryData(domain, self.expression_tractions(domain))
+
+    def expression_tractions(self, domain: Domain) -> dict[str, ExpressionTraction]:
+        """The traction of each loaded part, from the case's expressions."""
+        curved = domain.curved_parts
+        return {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
+                for part, t in traction_tables(self.case).items()}
 
     def problem(self, domain: Domain, fabric: FabricField, boundary: BoundaryData) -> Problem:
         loading = self.case.model.loading
@@ -259,9 +262,7 @@ class Runner:
         if m.loading.kind == "uniform":
             s = m.loading.stress
             return {"stress": [s.xx, s.yy, s.xy]}
-        curved = {p.part for p in domain.pieces if isinstance(p, Arc)}
-        return {"tractions": {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
-                              for part, t in traction_tables(self.case).items()}}
+        return {"tractions": self.expression_tractions(domain)}
 
     def discrete(self, result: RunResult) -> None:
         """Grain-scale forces, loop potentials, discrete Airy function (theory.md §9) and,

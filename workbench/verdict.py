@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .domain import Domain
-from .fabric import FabricField, eigenvalues
+from .fabric import FabricField, eigenvalues, spectral_norm
 
 DEGENERATE = 1e-12
 
@@ -63,10 +63,7 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
     pts, _ = sample_points(domain, samples)
     fs = fabric.evaluate(pts)
     noise = fabric.laplacian_noise(pts)
-    d = fs.lap
-    lap_norm = np.abs(0.5 * (d[:, 0, 0] + d[:, 1, 1])) + np.hypot(0.5 * (d[:, 0, 0] - d[:, 1, 1]),
-                                                                  d[:, 0, 1])
-    significant = lap_norm > NOISE_SIGMAS * noise
+    significant = spectral_norm(fs.lap) > NOISE_SIGMAS * noise
     lmin, lmax = eigenvalues(fs.F)
     scale = np.maximum(np.abs(lmax), np.abs(lmin))
     negative = lmin < -DEGENERATE * scale

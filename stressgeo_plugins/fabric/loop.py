@@ -22,7 +22,7 @@ from workbench.coarse_grain import (
     width_from_M,
 )
 from workbench.errors import FabricError
-from workbench.fabric import symmetric
+from workbench.fabric import spectral_norm, symmetric
 from workbench.network import ContactNetwork, build_network
 from workbench.packing import Packing
 
@@ -136,8 +136,7 @@ class GrainFabricField(FabricField):
         if self._lap_noise is None:
             _, _, lap = self.field.fluctuations().evaluate(np.asarray(points, float))
             lap = self._map(lap)
-            a, b, c = lap[:, 0], lap[:, 1], lap[:, 2]
-            norm = np.abs(0.5 * (a + c)) + np.hypot(0.5 * (a - c), b)
+            norm = spectral_norm(symmetric(lap[:, 0], lap[:, 1], lap[:, 2]))
             self._lap_noise = float(np.sqrt(np.mean(norm**2)))
         return self._lap_noise
 
