@@ -41,8 +41,7 @@ class AffineOnLoop(BoundaryData):
         self.domain = domain
         self.loop = loop
         self.c = np.asarray(coeffs, dtype=float)
-        self.loop_of_piece = np.concatenate([np.full(len(lp), k)
-                                             for k, lp in enumerate(domain.loops)])
+        self.loop_of_piece = domain.loop_index
 
     def evaluate(self, points):
         points = np.asarray(points, dtype=float)
@@ -119,20 +118,29 @@ def smooth_step(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return chi, np.where(inside, dchi, 0.0), np.where(inside, d2chi, 0.0)
 
 
-def hole_residuals(solution: Solution, problem: Problem, tests: list[HoleTests]) -> np.ndarray:
-    """∫_Ω (w ΔV - f V) dA for every hole and ℓ (3 per hole): zero when w has no source or
-    dipole inside the holes."""
-    rows = []
-    for t in tests:
-        pts, wts = t.band()
-        s = solution.stress(pts)
-        # w = F:∇∇ψ with ψ_xx = σ_yy, ψ_yy = σ_xx, ψ_xy = -σ_xy (theory.md §1)
-        F = problem.fabric.evaluate(pts).F
-        w = F[:, 0, 0] * s[:, 1] + F[:, 1, 1] * s[:, 0] - 2 * F[:, 0, 1] * s[:, 2]
-        f = problem.source(pts[:, 0], pts[:, 1]) if problem.source is not None else 0.0
-        V, lapV = t(pts)
-        rows.append((lapV * w - V * f) @ wts)
-    return np.concatenate(rows)
+class HoleConditions:
+    """The three conditions of every hole, ∫_Ω (w ΔV - f V) dA = 0, on the band quadrature
+    of each hole; the fabric, V and ΔV there are evaluated once for all the solves."""
+
+    def __init__(self, domain: Domain, holes: list[int], fabric, source):
+        self.bands = []
+        for h in holes:
+            t = HoleTests(domain, h)
+            pts, wts = t.band()
+            V, lapV = t(pts)
+            f = source(pts[:, 0], pts[:, 1]) if source is not None else np.zeros(len(pts))
+            self.bands.append((pts, wts, fabric.evaluate(pts).F, V, lapV, f))
+
+    def residuals(self, solution: Solution, with_source: bool = True) -> np.ndarray:
+        """The 3 values per hole for a solution (without the source term: for the unit
+        solves, which have none)."""
+        rows = []
+        for pts, wts, F, V, lapV, f in self.bands:
+            s = solution.stress(pts)
+            # w = F:∇∇ψ with ψ_xx = σ_yy, ψ_yy = σ_xx, ψ_xy = -σ_xy (theory.md §1)
+            w = F[:, 0, 0] * s[:, 1] + F[:, 1, 1] * s[:, 0] - 2 * F[:, 0, 1] * s[:, 2]
+            rows.append((lapV * w - (V * f if with_source else 0.0)) @ wts)
+        return np.concatenate(rows)
 
 
 class CombinedSolution(Solution):
@@ -171,14 +179,13 @@ def solve_with_holes(backend, problem: Problem, params) -> Solution:
     holes = getattr(problem.boundary, "holes", [])
     if not holes:
         return backend.solve(problem, params)
-    tests = [HoleTests(problem.domain, h) for h in holes]
+    conditions = HoleConditions(problem.domain, holes, problem.fabric, problem.source)
     base = backend.solve(problem, params)
     units = [backend.solve(Problem(problem.domain, problem.fabric,
                                    AffineOnLoop(problem.domain, h, c)), params)
              for h in holes for c in AFFINE]
-    r0 = hole_residuals(base, problem, tests)
-    U = np.column_stack([hole_residuals(u, Problem(problem.domain, problem.fabric,
-                                                   problem.boundary), tests) for u in units])
+    r0 = conditions.residuals(base)
+    U = np.column_stack([conditions.residuals(u, with_source=False) for u in units])
     try:
         coef = np.linalg.solve(U, -r0)
     except np.linalg.LinAlgError:
