@@ -581,12 +581,18 @@ def test_auto_several_specific_importers_is_an_error(tmp_path):
 
 # --------------------------------------------------------------------------- slow: regenerate
 
-@pytest.mark.slow
-def test_regenerate_lammps_data(tmp_path):
-    """Re-run in.pack2d with LAMMPS (needs `pip install 'lammps[mpi]'`) and check the output."""
+def lammps_executable() -> str:
+    """The `lmp` of the dem extra; the slow tests fail without it rather than skip."""
     lmp = shutil.which("lmp") or str(Path(sys.executable).with_name("lmp"))
     if not Path(lmp).exists():
         pytest.fail("LAMMPS (lmp) is not installed: pip install -e '.[dem]'")
+    return lmp
+
+
+@pytest.mark.slow
+def test_regenerate_lammps_data(tmp_path):
+    """Re-run in.pack2d with LAMMPS (needs `pip install 'lammps[mpi]'`) and check the output."""
+    lammps_executable()  # make_data finds lmp the same way
     sys.path.insert(0, str(LMP))
     try:
         import make_data
@@ -652,9 +658,7 @@ def test_case_file_contract_loads_relative_to_the_case(tmp_path):
 def test_regenerate_periodic_lammps_packing(tmp_path):
     """Re-run tests/data/lammps-periodic/in.periodic (about a minute): LAMMPS is
     deterministic on one process, so the dumps come out byte for byte as committed."""
-    lmp = shutil.which("lmp") or str(Path(sys.executable).with_name("lmp"))
-    if not Path(lmp).exists():
-        pytest.fail("LAMMPS (lmp) is not installed: pip install -e '.[dem]'")
+    lmp = lammps_executable()
     src = LMP.parent / "lammps-periodic"
     shutil.copy(src / "in.periodic", tmp_path / "in.periodic")
     subprocess.run([lmp, "-in", "in.periodic", "-log", "none", "-screen", "none"],
