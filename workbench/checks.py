@@ -7,6 +7,10 @@ import numpy as np
 from .problem import ExactSolution
 from .solution import Solution
 
+#: σ_xy appears twice in the tensor σ: weighting the [xx, yy, xy] columns by these makes the
+#: Euclidean norm of a row the Frobenius norm of the tensor
+FROBENIUS = np.array([1.0, 1.0, np.sqrt(2.0)])
+
 
 def relative_l2(diff: np.ndarray, ref: np.ndarray, w: np.ndarray) -> float:
     """‖diff‖ / ‖ref‖ in the weighted L2 norm (rows are points, columns components)."""
@@ -21,8 +25,7 @@ def l2_errors(exact: ExactSolution, solution: Solution) -> dict[str, float]:
     q = solution.quadrature()
     psi = exact.psi(q.points[:, 0], q.points[:, 1])
     sig = exact.stress(q.points)
-    # σ_xy appears twice in σ: weight it so the norm is the Frobenius norm of the tensor
-    comp = np.array([1.0, 1.0, np.sqrt(2.0)])
+    comp = FROBENIUS
     return {
         "psi_l2_rel": relative_l2(q.psi - psi, psi, q.weights),
         "sigma_l2_rel": relative_l2((q.stress - sig) * comp, sig * comp, q.weights),

@@ -11,17 +11,19 @@ from __future__ import annotations
 import numpy as np
 
 from .cg_stress import cg_stress
+from .checks import FROBENIUS, relative_l2
 from .domain import Domain
 from .verdict import sample_points
 
-_FROB = np.array([1.0, 1.0, np.sqrt(2.0)])
 #: distance bands from the boundary, in kernel widths
 BANDS = (0.0, 1.0, 2.0, 4.0, np.inf)
 
 
 def _rel(diff: np.ndarray, ref: np.ndarray) -> float | None:
-    den = np.sqrt(np.sum((ref * _FROB) ** 2))
-    return float(np.sqrt(np.sum((diff * _FROB) ** 2)) / den) if den > 0 else None
+    """Relative L2 of σ as a tensor over equal-weight samples; None against a zero field."""
+    if not np.any(ref):
+        return None
+    return relative_l2(diff * FROBENIUS, ref * FROBENIUS, np.ones(len(ref)))
 
 
 def compare_stress(forces, kernel, continuum_stress, domain: Domain,
@@ -32,11 +34,11 @@ def compare_stress(forces, kernel, continuum_stress, domain: Domain,
     s_cg = cg_stress(forces, kernel, pts)
     s_c = continuum_stress(pts)
     diff = s_c - s_cg
-    tensor = np.sqrt(np.sum((s_cg * _FROB) ** 2))
+    tensor = np.sqrt(np.sum((s_cg * FROBENIUS) ** 2))
     out = {"sigma_l2_rel": _rel(diff, s_cg), "points": int(len(pts)),
            "kernel": kernel.name, "kernel_width": float(kernel.width)}
     for k, name in enumerate(("xx", "yy", "xy")):
-        out[name] = float(np.sqrt(np.sum((diff[:, k] * _FROB[k]) ** 2)) / tensor) \
+        out[name] = float(np.sqrt(np.sum((diff[:, k] * FROBENIUS[k]) ** 2)) / tensor) \
             if tensor > 0 else None
     _, _, dist = domain.locate(pts)
     bands = []
