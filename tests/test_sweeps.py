@@ -10,6 +10,8 @@ import json
 import math
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 import tomllib
@@ -118,45 +120,71 @@ def test_dask_cluster_table_equals_local_pool(tmp_path):
         assert 3.5 < err[0.1] / err[0.05] < 4.5 and err[0.025] < 1e-4
 
 
-def _workers_of(pid: int) -> list[int]:
-    """Processes forked by a forkserver that is a child of pid (the local pool's workers)."""
-    parents = {}
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                parents[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                pass
-    servers = {p for p, pp in parents.items() if pp == pid}
-    return sorted(p for p, pp in parents.items() if pp in servers)
+def _first_record_writer(records: Path, limit: float) -> tuple[str, str, int]:
+    """The first case record a pool worker stores: its name, text and the worker's pid
+    (polled every millisecond, so the kill that follows lands while that worker is still
+    handing its group back to the pool)."""
+    t0 = time.time()
+    while time.time() - t0 < limit:
+        for path in records.glob("[!.]*.json"):
+            text = path.read_text()
+            return path.stem, text, int(json.loads(text)["worker"].rsplit(":", 1)[1])
+        time.sleep(0.001)
+    raise AssertionError(f"no case stored within {limit} s")
 
 
-# slow: once, in a fresh-clone run, the pool was left waiting after its worker was killed
-# (a hang, not a failure); kept out of CI until that is understood
-@pytest.mark.slow
-@pytest.mark.parametrize("retries", [2, 0])
-def test_killed_worker_leaves_others_intact(tmp_path, retries):
+#: the sweep in its own process, so that however the pool behaves the test's wait is bounded;
+#: run from a second thread, the pool's workers fork from a forkserver instead of the sweep
+SWEEP_PROCESS = """
+import json, sys, threading
+from workbench.study import run_sweep
+sweep, out, retries, thread = json.loads(sys.argv[1]), sys.argv[2], int(sys.argv[3]), sys.argv[4]
+run = lambda: run_sweep(sweep, out=out, workers=2, retries=retries,
+                        summary=False).to_pickle(out + "/df.pkl")
+if thread == "thread":
+    t = threading.Thread(target=run)
+    t.start()
+    t.join()
+else:
+    run()
+"""
+
+
+@pytest.mark.parametrize("retries, thread", [(2, "main"), (0, "thread")])
+def test_killed_worker_leaves_others_intact(tmp_path, retries, thread):
+    """SIGKILL the worker that has just stored a case, while it hands its group back to
+    the pool: the pool notices, the cases in flight are retried, or with retries = 0
+    reported lost; none is missing and nothing stored is rewritten."""
+    import pandas as pd
+
     sweep = mms_sweep([0.02], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8])
     out = tmp_path / "sweep"
-    holder = {}
-    thread = threading.Thread(target=lambda: holder.update(df=run_sweep(
-        sweep, out=out, workers=2, retries=retries, summary=False)))
-    t0 = time.time()
-    thread.start()
-    while not list(out.glob("records/[!.]*.json")) and time.time() - t0 < 120:
-        time.sleep(0.05)
-    before = {p.stem: p.read_text() for p in out.glob("records/[!.]*.json")}
-    workers = _workers_of(os.getpid())
-    assert before and workers, "the sweep should be running on pool workers"
-    os.kill(workers[0], signal.SIGKILL)
-    thread.join(300)
-    df = holder["df"]
+    out.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", SWEEP_PROCESS, json.dumps(sweep), str(out),
+                             str(retries), thread], start_new_session=True)
+    try:
+        first, first_text, pid = _first_record_writer(out / "records", 120)
+        assert pid != proc.pid, "the sweep should be running on pool workers"
+        os.kill(pid, signal.SIGKILL)
+        before = {p.stem: p.read_text() for p in out.glob("records/[!.]*.json")}
+        assert before[first] == first_text
+        try:
+            assert proc.wait(120) == 0
+        except subprocess.TimeoutExpired:
+            pytest.fail("the sweep still waits 120 s after its pool worker was killed")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    df = pd.read_pickle(out / "df.pkl")
     assert len(df) == 8  # every case has a row
     for case_id, text in before.items():  # stored before the kill, untouched since
         assert (out / "records" / f"{case_id}.json").read_text() == text
     ok = df[df["status"] == "ok"]
     assert list(ok["dofs"]) == [fd_unknowns(0.02)] * len(ok)
     assert (ok["sigma_l2_rel"] < 1e-3).all()
+    by_killed = ok[ok["worker"].str.endswith(f":{pid}")]  # nothing stored after its death
+    assert set(by_killed["case"]) <= set(before)
     if retries:
         assert len(ok) == 8 and df["attempts"].max() >= 2
     else:

@@ -9,9 +9,14 @@ stored.
 
 Worker loss: a local pool whose worker dies is broken as a whole (``BrokenProcessPool`` for
 every group in flight); those groups are resubmitted to a new pool, up to ``retries`` times,
-then their unfinished cases are recorded as lost. On a Dask cluster the scheduler itself
-reschedules a task whose worker died (``distributed.scheduler.allowed-failures``, default 3)
-and then raises ``KilledWorker``, which is recorded per case likewise.
+then their unfinished cases are recorded as lost. The pool's workers send nothing back but a
+short note: the outcomes travel through the records. (A result is pickled down a pipe; a
+worker killed halfway through writing a large one, such as a case report, leaves a partial
+message that the pool's reader thread waits on for ever, since the pipe's other writers keep
+it open, and the pool never sees the death. A note below the pipe's atomic size, 4096 bytes,
+is written whole or not at all.) On a Dask cluster the scheduler itself reschedules a task
+whose worker died (``distributed.scheduler.allowed-failures``, default 3) and then raises
+``KilledWorker``, which is recorded per case likewise.
 """
 
 from __future__ import annotations
@@ -81,6 +86,21 @@ def run_group(jobs: list[CaseJob]) -> list[dict]:
     return [run_job(job) for job in jobs]
 
 
+#: the longest note a local pool worker sends back (well below the pipe's atomic 4096 bytes)
+NOTE_CHARS = 1000
+
+
+def store_group(jobs: list[CaseJob]) -> str | None:
+    """A local pool worker's task: run_group, every outcome stored in its record, and only
+    a short note back (None, or why a record could not be written)."""
+    try:
+        for job in jobs:
+            run_job(job)
+    except Exception as exc:  # the record itself could not be written (disk full, ...)
+        return f"{type(exc).__name__}: {exc}"[:NOTE_CHARS]
+    return None
+
+
 def share_key(job: CaseJob) -> str:
     """Cases with equal keys share their packing (or, without one, their fabric)."""
     section = "packing" if "packing" in job.raw else "fabric"
@@ -135,43 +155,51 @@ def run_local_pool(groups: list[list[CaseJob]], workers: int, retries: int,
     ctx = pool_context()
     pending = dict(enumerate(groups))
     attempts = dict.fromkeys(pending, 1)
+
+    def collect(gi: int) -> None:
+        """Report the group's stored cases; the group keeps only the others."""
+        recs, rest = [], []
+        for job in pending[gi]:
+            rec = stored_record(job)
+            if rec is None:
+                rest.append(job)
+            else:
+                recs.append({**rec, "attempts": attempts[gi]})
+        if recs:
+            done(recs)
+        pending[gi] = rest
+
+    def lose(gi: int, error: str) -> None:
+        done([lost_record(j, error, attempts[gi]) for j in pending.pop(gi)])
+
     while pending:
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             futures = {}
             try:
                 for gi, jobs in pending.items():
-                    futures[pool.submit(run_group, jobs)] = gi
+                    futures[pool.submit(store_group, jobs)] = gi
             except BrokenProcessPool:
                 pass  # a worker died while we were still submitting: all resubmitted below
             for fut in as_completed(futures):
                 gi = futures[fut]
-                try:
-                    recs = fut.result()
-                except BrokenProcessPool:
-                    continue  # resubmitted below
-                except Exception as exc:  # the task could not even start (pickling, ...)
-                    recs = [lost_record(j, f"{type(exc).__name__}: {exc}", attempts[gi])
-                            for j in pending[gi]]
-                for rec in recs:
-                    rec.setdefault("attempts", attempts[gi])
-                done(recs)
-                del pending[gi]
+                collect(gi)
+                exc = fut.exception()
+                if isinstance(exc, BrokenProcessPool):
+                    continue  # what is not stored is resubmitted below
+                note = f"{type(exc).__name__}: {exc}" if exc else fut.result()
+                if pending[gi]:  # the task ended without storing them
+                    lose(gi, note or "the worker returned without storing this case")
+                else:
+                    del pending[gi]
         for gi in list(pending):
-            stored = [r for j in pending[gi] if (r := stored_record(j)) is not None]
-            for rec in stored:
-                rec.setdefault("attempts", attempts[gi])
-            if stored:
-                done(stored)
-            rest = [j for j in pending[gi] if stored_record(j) is None]
-            if not rest:
+            collect(gi)  # stored after the pool broke, before its workers were stopped
+            if not pending[gi]:
                 del pending[gi]
             elif attempts[gi] > retries:
-                done([lost_record(j, f"a worker process died while this case was queued or "
-                                     f"running ({attempts[gi]} attempts)", attempts[gi])
-                      for j in rest])
-                del pending[gi]
+                lose(gi, f"a worker process died while this case was queued or running "
+                         f"({attempts[gi]} attempts)")
             else:
-                pending[gi], attempts[gi] = rest, attempts[gi] + 1
+                attempts[gi] += 1
 
 
 def run_dask(jobs: list[CaseJob], address: str, retries: int, done: Done,
