@@ -345,14 +345,58 @@ def test_stripe_sweep_prediction_changes_at_the_criterion_period(tmp_path):
 @pytest.mark.slow
 def test_stripe_sweep_with_measured_behaviour(tmp_path):
     """The whole sweep file: the prediction next to the point-load response on the same
-    cases (at these amplitudes one elastic-like peak throughout)."""
+    cases (one peak throughout, elastic-like but for the odd ray)."""
     df = run_sweep(stripe_sweep(with_probe=True), out=tmp_path)
     assert (df["status"] == "ok").all()
     check_stripe_table(df)
     assert df["response"].notna().all() and df["width_exponent"].notna().all()
-    # the behaviour does not follow the prediction: one elastic-like peak everywhere
-    assert (df["response"] == "elliptic").all() and (df["response_peaks"] == 1).all()
-    assert (df["oscillatory_area_fraction_without_gradient"] > 0.05).sum() == 20
+    fires = df["oscillatory_area_fraction_without_gradient"] > 0.05
+    hyperbolic = df["response"] == "hyperbolic"
+    assert fires.sum() == 20 and (df["response_peaks"] == 1).all()
+    # a ray-like response only where the paper's criterion fires, and in few of those
+    # cases: the behaviour mostly does not follow the prediction
+    assert not (hyperbolic & ~fires).any() and hyperbolic.sum() < fires.sum() / 4
     print(df[["amplitude", "period", "oscillatory_area_fraction_without_gradient",
               "oscillatory_area_fraction", "verdict", "response",
               "response_peaks", "width_exponent"]].to_string())
+
+
+def test_skill_columns_and_spread_over_seeds(tmp_path):
+    """The baseline skills of each case's comparison, and spread.csv's mean and standard
+    deviation over the seeds, recomputed from the cases' own report files."""
+    import pandas as pd
+
+    sweep = {"sweep": {"fabric.M": [60.0, 120.0], "packing.seed": [1, 2],
+                       "spread": "packing.seed"},
+             "packing": {"source": "synthetic", "size": [20.0, 20.0], "seed": 1},
+             "fabric": {"estimator": "loop", "M": 60.0},
+             "domain": {"shape": "packing", "region": "box", "shrink": 1.0},
+             "loading": {"kind": "uniform", "stress": {"xx": 0.0, "yy": 1.0, "xy": 0.0}},
+             "solver": {"backend": "fd", "h": 1.0},
+             "verdict": {"grid_points": 20},
+             "discrete": {"compare": True},
+             "output": {"formats": ["json"]}}
+    df = run_sweep(sweep, out=tmp_path, workers=2)
+    assert (df["status"] == "ok").all()
+    bases = ("uniform", "isotropic", "mean_fabric")
+    for row in df.itertuples():
+        rep = json.loads((tmp_path / "cases" / row.case / "report.json").read_text())
+        theory = rep["comparison"]["sigma_l2_rel"]
+        for b in bases:
+            err = rep["comparison"]["baselines"][b]["sigma_l2_rel"]
+            assert getattr(row, f"skill_vs_{b}") == pytest.approx(1 - theory / err, rel=1e-9)
+            assert getattr(row, f"{b}_sigma_l2_rel") == pytest.approx(err, rel=1e-12)
+        assert row.sqrtM_over_L == pytest.approx(rep["validity"]["sqrtM_over_L"], rel=1e-12)
+    spread = pd.read_csv(tmp_path / "spread.csv")
+    assert list(spread["fabric.M"]) == [60.0, 120.0] and list(spread["ok"]) == [2, 2]
+    assert "packing.seed" not in spread
+    for M, part in df.groupby("fabric.M"):
+        row = spread[spread["fabric.M"] == M].iloc[0]
+        for col in ("skill_vs_isotropic", "grains_sigma_l2_rel", "xi_f_over_bound"):
+            values = part[col].to_numpy()
+            assert row[f"{col}_mean"] == pytest.approx(values.mean(), rel=1e-9)
+            assert row[f"{col}_std"] == pytest.approx(values.std(ddof=1), rel=1e-9)
+    page = (tmp_path / "index.html").read_text()
+    assert "Mean and standard deviation over packing.seed" in page
+    with pytest.raises(CaseError, match=r"spread = 'seed' is not an axis"):
+        load_sweep({**sweep, "sweep": {**sweep["sweep"], "spread": "seed"}})

@@ -9,7 +9,7 @@ from pathlib import Path
 from workbench.study.execute import execute, progress_bar
 from workbench.study.summary import write_index, write_plots
 from workbench.study.sweep import Sweep, case_record_path, load_sweep, stored_record
-from workbench.study.table import results_frame, write_table
+from workbench.study.table import results_frame, spread_frame, write_table
 
 
 def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None,
@@ -22,7 +22,8 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
     all). ``scheduler``: a Dask scheduler address (else the sweep's ``scheduler`` key, else
     a local process pool of ``workers`` processes, default one per core; 1 runs serially in
     this process). ``progress``: a progress bar (default: when stderr is a terminal).
-    Writes results.csv (and .parquet), plots/ and index.html in the sweep's folder.
+    Writes results.csv (and .parquet), plots/ and index.html in the sweep's folder, and
+    with a ``spread`` axis spread.csv (mean and s.d. over it; also ``df.attrs["spread"]``).
     """
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep, out=out)
@@ -53,6 +54,8 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
         bar.close()
     df = results_frame(sweep, records)
     df.attrs["sweep_dir"] = str(sweep.out_dir)
+    if sweep.spread is not None:
+        df.attrs["spread"] = spread_frame(sweep, df)
     if summary:
         write_summary(sweep, df)
     return df
@@ -61,10 +64,13 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
 def write_summary(sweep: Sweep, df) -> Path:
     """The table files, the plots and index.html; returns the index's path."""
     tables = write_table(df, sweep.out_dir)
+    spread = spread_frame(sweep, df)
+    if spread is not None:
+        tables += write_table(spread, sweep.out_dir, "spread")
     note = None
     try:
         plots = write_plots(sweep, df, sweep.out_dir)
     except ImportError:
         plots, note = [], "No plots: matplotlib is not installed (pip install " \
                           "'stressgeo[images]')."
-    return write_index(sweep, df, sweep.out_dir, plots, tables, note)
+    return write_index(sweep, df, sweep.out_dir, plots, tables, note, spread)

@@ -91,8 +91,8 @@ def case_link(out_dir: Path, case_id: str) -> str | None:
     return None
 
 
-def write_index(sweep: Sweep, df, out_dir: Path, plots: list[Path], tables: list[Path],
-                note: str | None = None) -> Path:
+def _html_table(df, out_dir: Path | None = None) -> str:
+    """An html table of a frame; with out_dir, each case linked to its report."""
     cols = [c for c in df.columns if c not in RUN_COLUMNS[2:]]
     head = "".join(f"<th>{html.escape(c)}</th>" for c in cols)
     body = []
@@ -100,11 +100,16 @@ def write_index(sweep: Sweep, df, out_dir: Path, plots: list[Path], tables: list
         cells = []
         for c in cols:
             text = _cell(row[c])
-            if c == "case" and (link := case_link(out_dir, row["case"])):
+            if c == "case" and out_dir and (link := case_link(out_dir, row["case"])):
                 text = f'<a href="{html.escape(link)}">{text}</a>'
             cls = ' class="bad"' if c == "status" and row[c] != "ok" else ""
             cells.append(f"<td{cls}>{text}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><tr>{head}</tr>\n" + "\n".join(body) + "\n</table>"
+
+
+def write_index(sweep: Sweep, df, out_dir: Path, plots: list[Path], tables: list[Path],
+                note: str | None = None, spread=None) -> Path:
     n_ok = int((df["status"] == "ok").sum())
     figs = "\n".join(f'<figure><img src="plots/{html.escape(p.name)}" width="480">'
                      f"<figcaption>{html.escape(p.stem)}</figcaption></figure>" for p in plots)
@@ -112,6 +117,9 @@ def write_index(sweep: Sweep, df, out_dir: Path, plots: list[Path], tables: list
                      for p in tables)
     axes = "; ".join(f"{html.escape(k)}: {html.escape(', '.join(map(str, v)))}"
                      for k, v in sweep.axes.items())
+    over = "" if spread is None else (
+        f"<h2>Mean and standard deviation over {html.escape(str(sweep.spread))}</h2>\n"
+        + _html_table(spread))
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{html.escape(sweep.name)}</title>
 <style>body{{font-family:sans-serif;margin:1.5em}} table{{border-collapse:collapse;
@@ -121,9 +129,9 @@ figure{{display:inline-block;margin:4px}} figcaption{{font-size:11px}}</style></
 <p>{len(df)} cases ({sweep.mode} of {axes}); {n_ok} ok, {len(df) - n_ok} failed or lost.
 Tables: {files}. Source: {html.escape(sweep.file)}.</p>
 {f"<p>{html.escape(note)}</p>" if note else ""}
-<table><tr>{head}</tr>
-{chr(10).join(body)}
-</table>
+{over}
+<h2>Every case</h2>
+{_html_table(df, out_dir)}
 <h2>Each number against each axis</h2>
 {figs}
 </body></html>

@@ -45,6 +45,9 @@ class SweepSettings(Section):
     workers: int | None = Field(None, ge=1)
     retries: int = Field(2, ge=0)
     columns: dict[str, str] | list[str] = Field(default_factory=dict)
+    #: an axis (the packing seed, say) to average over: spread.csv holds the mean and
+    #: standard deviation of every number over it, per value of the other axes
+    spread: str | None = None
 
 
 SETTINGS = set(SweepSettings.model_fields)
@@ -78,6 +81,7 @@ class Sweep:
     workers: int | None = None
     retries: int = 2
     columns: dict[str, str] = field(default_factory=dict)
+    spread: str | None = None
 
 
 def _axis_error(src: str, key: str, message: str) -> CaseError:
@@ -231,6 +235,9 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
                                 f"as {{{key}}} in a string of the base case", file=src,
                                 key=f"sweep.{key}")
             templates[key] = values
+    if settings.spread is not None and settings.spread not in axes:
+        raise CaseError(f"spread = {settings.spread!r} is not an axis of this sweep (axes: "
+                        f"{', '.join(axes)})", file=src, key="sweep.spread")
     columns = settings.columns
     if isinstance(columns, list):
         columns = {c: c for c in columns}
@@ -265,7 +272,7 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
                              input_hash(_without_output_dir(craw), case_dir)))
     sweep = Sweep(name=name, file=src, out_dir=out_dir, mode=mode, axes=axes, cases=cases,
                   scheduler=settings.scheduler, workers=settings.workers,
-                  retries=settings.retries, columns=columns)
+                  retries=settings.retries, columns=columns, spread=settings.spread)
     if validate:
         validate_cases(sweep)
     return sweep

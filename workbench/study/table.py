@@ -4,7 +4,9 @@ Columns: the case folder, the axis values, status and error, then the key number
 each case's report by dotted path (``KEY_COLUMNS``, plus the sweep's own ``columns``), the
 solver's unknowns, the seconds the case took, and how it ran (attempts, reused, worker).
 A column whose path no case's report holds is left out. Adding a column is one entry here
-or one line in the sweep file.
+or one line in the sweep file. With ``[sweep] spread`` (an axis, typically the packing
+seed), ``spread_frame`` gives the mean and standard deviation of every number over that
+axis, one row per combination of the others (spread.csv).
 """
 
 from __future__ import annotations
@@ -39,7 +41,16 @@ KEY_COLUMNS: dict[str, str] = {
     "sqrtM_over_L": "validity.sqrtM_over_L",
     "xi_f_over_bound": "validity.xi_f_over_bound",
     "xi_f6_over_M": "validity.xi_f6_over_M",
+    "premises_hold": "validity.holds",
     "grains_sigma_l2_rel": "comparison.sigma_l2_rel",
+    # the baselines of theory.md §9 against the same grains: their errors and the theory's
+    # skill = 1 - err(theory)/err(baseline) (positive: the theory is closer to the grains)
+    "uniform_sigma_l2_rel": "comparison.baselines.uniform.sigma_l2_rel",
+    "isotropic_sigma_l2_rel": "comparison.baselines.isotropic.sigma_l2_rel",
+    "mean_fabric_sigma_l2_rel": "comparison.baselines.mean_fabric.sigma_l2_rel",
+    "skill_vs_uniform": "comparison.baselines.uniform.skill.sigma_l2_rel",
+    "skill_vs_isotropic": "comparison.baselines.isotropic.skill.sigma_l2_rel",
+    "skill_vs_mean_fabric": "comparison.baselines.mean_fabric.skill.sigma_l2_rel",
     "dofs": "solver.dofs",
     "residual": "solver.residual",
     "reused_stages": "reused_stages",
@@ -97,15 +108,40 @@ def results_frame(sweep: Sweep, records: dict[str, dict]):
     return df
 
 
-def write_table(df, out_dir: Path) -> list[Path]:
-    """results.csv, and results.parquet when pyarrow is installed."""
+def spread_frame(sweep: Sweep, df):
+    """Mean and standard deviation (n - 1) over the sweep's ``spread`` axis of every numeric
+    report column, over the cases that ran ok; one row per combination of the other axes,
+    with ``cases`` and ``ok`` counts. None without a spread axis."""
+    import pandas as pd
+
+    over = sweep.spread
+    if over is None:
+        return None
+    others = [a for a in sweep.axes if a != over]
+    numbers = [c for c in columns_of(sweep) if c in df and c not in sweep.axes
+               and pd.api.types.is_numeric_dtype(df[c])
+               and not pd.api.types.is_bool_dtype(df[c])]
+    groups = df.groupby(others, sort=False, dropna=False) if others else [((), df)]
+    out = []
+    for key, part in groups:
+        row = dict(zip(others, key if isinstance(key, tuple) else (key,), strict=True))
+        ok = part[part["status"] == "ok"]
+        row.update(cases=len(part), ok=len(ok))
+        for c in numbers:
+            row[f"{c}_mean"], row[f"{c}_std"] = ok[c].mean(), ok[c].std()
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def write_table(df, out_dir: Path, name: str = "results") -> list[Path]:
+    """<name>.csv, and <name>.parquet when pyarrow is installed."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "results.csv"]
+    paths = [out_dir / f"{name}.csv"]
     df.to_csv(paths[0], index=False)
     try:
         import pyarrow  # noqa: F401
     except ImportError:
         return paths
-    paths.append(out_dir / "results.parquet")
+    paths.append(out_dir / f"{name}.parquet")
     df.to_parquet(paths[1], index=False)
     return paths
