@@ -228,3 +228,75 @@ def test_packing_sources_are_file_importers_or_not_by_declaration():
         name = "made-up"
 
     assert not isinstance(NotAFileSource, FileImporter)
+
+
+class _Hello:
+    """A third-party plugin that adds a command."""
+
+    from workbench import Command
+
+    class HelloCommand(Command):
+        name = "hello"
+        description = "say hello to a name"
+        example = "stressgeo hello world"
+
+        @classmethod
+        def add_arguments(cls, parser):
+            parser.add_argument("who")
+
+        def run(self, args):
+            print(f"hello {args.who}")
+            return 3
+
+    class RunCommand(HelloCommand):
+        name = "run"      # shadows a built-in command: never reached
+
+    @hookimpl
+    def stressgeo_commands(self):
+        return [self.HelloCommand, self.RunCommand]
+
+
+def _registry_with(monkeypatch, plugin):
+    from workbench.run import cli
+
+    pm = reg.make_plugin_manager()
+    origin, failures = reg.load_entry_points(pm)
+    pm.register(plugin, name="hello-plugin")
+    monkeypatch.setattr(reg, "default_registry",
+                        lambda: Registry.from_plugin_manager(pm, origin, failures))
+    return cli
+
+
+def test_a_plugin_command_is_a_subcommand_with_its_example(monkeypatch, capsys):
+    cli = _registry_with(monkeypatch, _Hello())
+    assert cli.main(["hello", "grains"]) == 3
+    assert capsys.readouterr().out == "hello grains\n"
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    out = capsys.readouterr().out
+    assert "hello" in out and "stressgeo hello world" in out and "stressgeo bench" in out
+    with pytest.raises(SystemExit):
+        cli.main(["hello", "--help"])
+    assert "example:\n  stressgeo hello world" in capsys.readouterr().out
+    # a plugin's "run" does not replace the built-in one
+    assert [c.name for c in cli.plugin_commands()] == ["bench", "hello"]
+
+
+def test_an_unknown_command_names_the_installed_ones(capsys):
+    from workbench.run import cli
+
+    assert cli.main(["hullo"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: unknown command 'hullo'") and "bench" in err and "run" in err
+
+
+def test_the_core_imports_no_plugin_module():
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "workbench"
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else []
+            assert not any(n.startswith("stressgeo_plugins") for n in names), path

@@ -20,6 +20,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 #: public name -> module that defines it (loaded on first access)
 _PUBLIC = {
     "Backend": "workbench.plugin.components",
+    "Command": "workbench.plugin.components",
     "Component": "workbench.plugin.components",
     "Context": "workbench.plugin.components",
     "DomainReader": "workbench.plugin.components",
@@ -41,10 +42,10 @@ _PUBLIC = {
 }
 
 __all__ = [
-    "Backend", "Case", "Component", "Context", "DomainReader", "Expression", "FabricEstimator",
-    "FabricField", "FabricSample", "PackingSource", "Params", "QuadratureSample", "Reporter",
-    "RunResult", "SampleMesh", "Solution", "StressgeoError", "hookimpl", "load_case",
-    "run_case",
+    "Backend", "Case", "Command", "Component", "Context", "DomainReader", "Expression",
+    "FabricEstimator", "FabricField", "FabricSample", "PackingSource", "Params",
+    "QuadratureSample", "Reporter", "RunResult", "SampleMesh", "Solution", "StressgeoError",
+    "hookimpl", "load_case", "run_case",
 ]
 
 
@@ -64,6 +65,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from workbench.errors import StressgeoError
     from workbench.plugin.components import (
         Backend,
+        Command,
         Component,
         Context,
         DomainReader,

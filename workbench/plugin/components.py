@@ -8,6 +8,7 @@ is declared here or in a capability of :mod:`workbench.plugin.capabilities`.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -158,4 +159,21 @@ class DomainReader(Component):
     suffixes: ClassVar[tuple[str, ...]] = ()
 
     def read(self, path: Path) -> Domain:
+        raise NotImplementedError
+
+
+class Command(Component):
+    """A ``stressgeo`` subcommand that is not a stage: ``name`` is the word on the command
+    line, ``description`` its help line and ``example`` the epilog of its ``--help``."""
+
+    kind = "command"
+    #: one example invocation, shown under ``stressgeo NAME --help``
+    example: ClassVar[str] = ""
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        """Add the command's options to its subparser."""
+
+    def run(self, args: argparse.Namespace) -> int:
+        """Do the command's work; return the exit status."""
         raise NotImplementedError

@@ -37,3 +37,8 @@ def stressgeo_reporters() -> list[type]:
 @hookspec
 def stressgeo_domain_readers() -> list[type]:
     """Domain-file readers, by file ending (subclasses of workbench.DomainReader)."""
+
+
+@hookspec
+def stressgeo_commands() -> list[type]:
+    """Subcommands of ``stressgeo`` (subclasses of workbench.Command)."""

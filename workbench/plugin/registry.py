@@ -34,6 +34,7 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("backend", "backend", "stressgeo_backends", components.Backend),
     Kind("reporter", "reporter", "stressgeo_reporters", components.Reporter),
     Kind("domain", "domain reader", "stressgeo_domain_readers", components.DomainReader),
+    Kind("command", "command", "stressgeo_commands", components.Command),
 )}
 KIND_TITLES = {k.name: k.title for k in KINDS.values()}
 

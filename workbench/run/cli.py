@@ -1,5 +1,5 @@
-"""`stressgeo`: run, check, report and list cases and plugins, and run sweeps. A thin shell
-over the Python API.
+"""`stressgeo`: run, check, report and list cases and plugins, and run sweeps; plugins add
+commands of their own (`stressgeo bench` is one). A thin shell over the Python API.
 
 Exit status: 0 when the run (or check) succeeded, 2 for a problem with an input (case file,
 packing or domain file, output folder), 1 for a failed computation. Errors are one line on
@@ -110,20 +110,14 @@ def _cmd_report(args) -> int:
     return 0
 
 
-def _cmd_bench(args) -> int:
-    from stressgeo_plugins.bench.cli import run
-
-    return run(args)
-
-
 EXAMPLES = {
     "run": "example:\n  stressgeo run cases/demo.toml --out out/demo",
     "check": "example:\n  stressgeo check cases/aniso-mms.toml",
     "report": "example:\n  stressgeo report out",
     "plugins": "example:\n  stressgeo plugins --json > plugins.json",
     "sweep": "example:\n  stressgeo sweep cases/sweeps/stripes.sweep.toml --workers 2",
-    "bench": "example:\n  stressgeo bench --quick --out out/bench",
 }
+BUILTIN = (*EXAMPLES, "--version")   # these never need the plugins' commands
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -135,19 +129,33 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="also print each stage's seconds")
 
 
-def _sub(sub, name: str, help: str) -> argparse.ArgumentParser:
-    p = sub.add_parser(name, help=help, description=help, epilog=EXAMPLES.get(name),
+def _sub(sub, name: str, help: str, example: str | None = None) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help=help, description=help,
+                       epilog=EXAMPLES.get(name, example and f"example:\n  {example}"),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
     return p
 
 
-def build_parser() -> argparse.ArgumentParser:
+def plugin_commands() -> list:
+    """The installed plugins' commands whose names do not shadow a built-in one."""
+    from workbench.plugin.registry import default_registry
+
+    reg = default_registry()
+    return [reg.get("command", name) for name in reg.names("command") if name not in EXAMPLES]
+
+
+def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
+    """The command line: the built-in commands, then ``commands`` (plugin Command classes;
+    default: every installed one)."""
     from workbench import __version__
 
+    commands = plugin_commands() if commands is None else commands
+    examples = [e.split("\n", 1)[1] for e in EXAMPLES.values()]
+    examples += [f"  {c.example}" for c in commands if c.example]
     p = argparse.ArgumentParser(
         prog="stressgeo", description=__doc__,
-        epilog="examples:\n" + "\n".join(e.split("\n", 1)[1] for e in EXAMPLES.values()),
+        epilog="examples:\n" + "\n".join(examples),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"stressgeo {__version__}")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -173,17 +181,30 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_sweep_arguments(_sub(sub, "sweep", "run a sweep file (a base case plus axes) and "
                                            "tabulate its cases"))
-    from stressgeo_plugins.bench.cli import add_arguments as add_bench_arguments
-
-    b = _sub(sub, "bench", "benchmark every backend and the peers on the manufactured "
-                           "problems (tables, CSV, JSON, charts)")
-    add_bench_arguments(b)
-    b.set_defaults(func=_cmd_bench)
+    for command in commands:
+        cp = _sub(sub, command.name, command.description, command.example)
+        command.add_arguments(cp)
+        cp.set_defaults(func=lambda a, c=command: c().run(a))
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # a built-in command does not load the plugins' commands (it loads only what it uses)
+    builtin = bool(argv) and argv[0] in BUILTIN
+    try:
+        commands = [] if builtin else plugin_commands()
+    except StressgeoError as exc:   # a plugin that breaks the registry: say so, in one line
+        _report_error(exc, "--debug" in argv)
+        return exc.exit_code
+    if argv and not builtin and not argv[0].startswith("-") and \
+            argv[0] not in {c.name for c in commands}:
+        known = ", ".join([*EXAMPLES, *(c.name for c in commands)])
+        print(f"error: unknown command {argv[0]!r} (commands: {known}); a plugin's command "
+              "appears once its distribution is installed (after an update that adds one: "
+              "pip install -e .)", file=sys.stderr)
+        return 2
+    args = build_parser(commands).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
         return args.func(args)
