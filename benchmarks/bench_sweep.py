@@ -70,7 +70,11 @@ def measure(n: int = 100) -> dict:
             tables[label] = run_sweep(spec, out=tmp, workers=workers, summary=False)
             times[label] = time.perf_counter() - t0
     ok = all((df["status"] == "ok").all() for df in tables.values())
-    same = np.array_equal(tables["serial"]["sigma_l2_rel"], tables["pool"]["sigma_l2_rel"])
+    # equal to rounding: a case run in the pool (its stages read from the on-disk cache the
+    # serial run filled) can differ from its serial run in the last digits (measured: 4e-15
+    # on sigma_l2_rel ≈ 1e-4)
+    same = np.allclose(tables["serial"]["sigma_l2_rel"], tables["pool"]["sigma_l2_rel"],
+                       rtol=1e-9, atol=0.0)
     offered = 0.5 * (offered_before + machine_speedup(os.cpu_count() or 1))
     return {"cases": n, "workers": os.cpu_count() or 1, "serial_s": times["serial"],
             "pool_s": times["pool"], "speedup": times["serial"] / times["pool"],

@@ -86,8 +86,9 @@ def run_group(jobs: list[CaseJob]) -> list[dict]:
     return [run_job(job) for job in jobs]
 
 
-#: the longest note a local pool worker sends back (well below the pipe's atomic 4096 bytes)
-NOTE_CHARS = 1000
+#: the longest note a local pool worker sends back: at most 4 bytes a character, the pickled
+#: result stays below the 4096 bytes a pipe writes whole
+NOTE_CHARS = 800
 
 
 def store_group(jobs: list[CaseJob]) -> str | None:
