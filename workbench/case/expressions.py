@@ -386,12 +386,21 @@ def parse(text: str | float | int, variables: Sequence[str] = ("x", "y")) -> sp.
     return _parse(_key(text, variables))
 
 
+def _no_delta(arg, *order):
+    return np.zeros_like(np.asarray(arg, dtype=float))
+
+
+#: lambdify's modules: a DiracDelta (a derivative of abs, sign, heaviside, min, max) is zero
+#: away from its kink; validation refuses a kink inside the domain (workbench.case.values)
+NUMPY_MODULES = [{"DiracDelta": _no_delta}, "numpy"]
+
+
 @lru_cache(maxsize=4096)
 def _lambdify(expr: sp.Expr) -> Callable:
     import sympy as sp
 
     x, y = symbols()["x"], symbols()["y"]
-    return sp.lambdify((x, y), expr, modules="numpy")
+    return sp.lambdify((x, y), expr, modules=NUMPY_MODULES)
 
 
 @lru_cache(maxsize=4096)

@@ -6,8 +6,11 @@ integrated along the boundary. Each formula of the case (analytic fabric, ψ, th
 side, tractions) is evaluated on the domain's sample points (a grid inside, dense points on
 the boundary) and the first point where it is complex, infinite or NaN is named with the key.
 Tractions must also be integrable along each loaded part (docs/theory.md §5 integrates them).
-Formulas are evaluated by their numeric form (workbench.case.expressions.numeric), so checking
-a case without symbolic work needs no sympy.
+The fabric and ψ are differentiated twice by the equation (docs/theory.md §4), so a kink or jump
+of abs, sign, heaviside, min or max inside the domain is refused: a derivative would hold a
+delta. Formulas are evaluated by their numeric form (workbench.case.expressions.numeric), and
+sympy is asked only when a switching function's argument changes sign in the domain, so
+checking a case without symbolic work needs no sympy.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import warnings
 
 import numpy as np
 
-from workbench.case.expressions import NumericExpression, numeric
+from workbench.case.expressions import NUMPY_MODULES, NumericExpression, numeric
 from workbench.continuum.loading import ExpressionTraction
 from workbench.errors import CaseError, abbreviate
 from workbench.geometry.domain import Arc, Domain, Piece
@@ -71,9 +74,63 @@ def evaluate(form: NumericExpression, points: np.ndarray, theta: np.ndarray | No
     return np.broadcast_to(out, (len(points),))
 
 
-#: function classes that expressions derived from a case's expressions may hold
+#: function classes that expressions derived from a case's expressions may hold (a DiracDelta
+#: only where its argument keeps one sign in the domain: it is zero there)
 _DERIVED_OK = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
-               "exp", "log", "Abs", "sign", "Heaviside", "Min", "Max"}
+               "exp", "log", "Abs", "sign", "Heaviside", "Min", "Max", "DiracDelta"}
+_KINK = "a kink or jump of abs, sign, heaviside, min or max"
+
+
+def _changes_sign(values: np.ndarray) -> bool:
+    v = np.real(np.asarray(values, dtype=complex))
+    v = v[np.isfinite(v)]
+    return bool((v < 0).any() and (v > 0).any())
+
+
+def _near_zero(values: np.ndarray, points: np.ndarray) -> str:
+    v = np.abs(np.real(np.asarray(values, dtype=complex)))
+    x, y = points[int(np.nanargmin(np.where(np.isfinite(v), v, np.inf)))]
+    return f"(x, y) = ({x:.6g}, {y:.6g})"
+
+
+def delta_in_domain(expr, points: np.ndarray):
+    """The first DiracDelta of a sympy expression whose argument changes sign on the points
+    (it is not zero in the domain), with the point nearest to it; None when there is none."""
+    import sympy as sp
+
+    from workbench.case.expressions import lambdify_xy
+
+    for delta in sorted(expr.atoms(sp.DiracDelta), key=str):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = lambdify_xy(delta.args[0])(points[:, 0], points[:, 1])
+        if _changes_sign(a):
+            return delta, _near_zero(a, points)
+    return None
+
+
+def check_smooth(text, points: np.ndarray, key: str, file: str, order: int = 2) -> None:
+    """Require the formula to have ``order`` derivatives in the domain that are functions:
+    no kink or jump (a derivative with a delta) where a switching argument changes sign on
+    the points. Formulas without such a sign change need no sympy."""
+    form = numeric(text)
+    if not any(_changes_sign(evaluate(s, points)) for s in form.switches):
+        return
+    import sympy as sp
+
+    from workbench.case.expressions import parse, symbols
+
+    layer = [((), parse(text))]
+    for _ in range(order):
+        layer = [(wrt + (v,), sp.diff(e, symbols()[v])) for wrt, e in layer for v in "xy"]
+        for wrt, e in layer:
+            found = delta_in_domain(e, points)
+            if found:
+                name = f"d{len(wrt)}/{''.join('d' + v for v in wrt)}"
+                raise CaseError(f"{abbreviate(str(text))!r} must be {order} times "
+                                f"differentiable in the domain, but it has {_KINK} near "
+                                f"{found[1]} (its derivative {name} has a delta there); "
+                                "use a smooth formula", file=file, key=key)
 
 
 def check_formula(text, variables, points: np.ndarray, key: str, file: str,
@@ -105,8 +162,13 @@ def _evaluate_derived(expr, points: np.ndarray, theta, what: str, key: str, file
         raise CaseError(f"{what or repr(abbreviate(str(expr)))} involves "
                         f"{', '.join(foreign)}, which cannot be evaluated; expected an "
                         "expression that is twice differentiable", file=file, key=key)
+    found = delta_in_domain(expr, points)
+    if found:
+        raise CaseError(f"{what or repr(abbreviate(str(expr)))} has a delta near {found[1]} "
+                        f"(from {_KINK}); expected a formula smooth enough for the equation",
+                        file=file, key=key)
     s = symbols()
-    f = sp.lambdify((s["x"], s["y"], s["theta"]), expr, modules="numpy")
+    f = sp.lambdify((s["x"], s["y"], s["theta"]), expr, modules=NUMPY_MODULES)
     th = np.zeros(len(points)) if theta is None else theta
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -126,11 +188,18 @@ def expression_keys(params) -> dict[str, object]:
             if any(m is marker for m in f.metadata) and getattr(params, k) is not None}
 
 
-def check_fabric(fabric, points: np.ndarray, file: str, params=None) -> None:
-    """F, ∇·F and ΔF finite at every point (never a verdict on NaN)."""
+def sample_fabric(fabric, points: np.ndarray):
+    """The fabric's FabricSample at the points (numpy's warnings silenced: checked after)."""
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sample = fabric.evaluate(points)
+        return fabric.evaluate(points)
+
+
+def check_fabric(fabric, points: np.ndarray, file: str, params=None, sample=None) -> None:
+    """F, ∇·F and ΔF finite at every point (never a verdict on NaN); ``sample``: the fabric
+    already evaluated at the points."""
+    if sample is None:
+        sample = sample_fabric(fabric, points)
     names = {"F": ("Fxx", "Fxy", "Fxy", "Fyy"), "div": ("(div F)_x", "(div F)_y"),
              "lap": ("ΔFxx", "ΔFxy", "ΔFxy", "ΔFyy")}
     for attr, labels in names.items():

@@ -31,6 +31,11 @@ class FabricSample:
     #: (the verdict's prediction takes central differences otherwise)
     grad: np.ndarray | None = None
 
+    def take(self, index) -> FabricSample:
+        """The sample at a subset of its points (an index or a slice)."""
+        return FabricSample(self.F[index], self.div[index], self.lap[index],
+                            None if self.grad is None else self.grad[index])
+
     @property
     def components(self) -> dict[str, np.ndarray]:
         return {"Fxx": self.F[:, 0, 0], "Fxy": self.F[:, 0, 1], "Fyy": self.F[:, 1, 1]}

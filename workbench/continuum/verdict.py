@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum.fabric import FabricField, eigenvalues
+from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
 from workbench.geometry.domain import Domain
 
@@ -107,10 +107,12 @@ def _maps(domain: Domain, samples: int, arrays: dict[str, np.ndarray]) -> dict:
 
 def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.05,
              coarse_graining_scale: float | None = None, samples: int = 80,
-             tolerance: float = DEFINITE_TOLERANCE, maps: bool = True) -> Classification:
-    """Type and prediction (no behaviour yet: see with_behaviour)."""
+             tolerance: float = DEFINITE_TOLERANCE, maps: bool = True,
+             sample: FabricSample | None = None) -> Classification:
+    """Type and prediction (no behaviour yet: see with_behaviour). ``sample``: the fabric
+    at sample_points(domain, samples), when the caller has evaluated it already."""
     pts, _ = sample_points(domain, samples)
-    fs = fabric.evaluate(pts)
+    fs = fabric.evaluate(pts) if sample is None else sample
     kind, type_numbers, (ratio, code) = _type(fs.F, tolerance)
     L = domain.diameter
     lcg = fabric.coarse_graining_scale if coarse_graining_scale is None else coarse_graining_scale

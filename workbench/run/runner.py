@@ -17,11 +17,8 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
-
 from workbench import __version__
 from workbench.case.loader import Case, load_case
-from workbench.case.values import check_fabric, sample_points
 from workbench.continuum.problem import Problem
 from workbench.continuum.verdict import with_behaviour
 from workbench.errors import StressgeoError
@@ -57,6 +54,7 @@ class Runner:
         self.cache = cache              # False: no stage cache, in memory or on disk
         self.reused: list[str] = []     # stages whose result came from the cache
         self.from_disk: list[str] = []  # ... of those, the ones read from disk
+        self._verdict = None
 
     def _versions(self, kinds: tuple[str, ...]) -> tuple:
         """What computes a cached stage: the core's code, and the distribution (name,
@@ -164,8 +162,7 @@ class Runner:
                 if summary is not None:
                     result.extra["boundary_loads"] = copy.deepcopy(summary)
         with stage(result, "verdict"):   # never a verdict on a NaN or infinite fabric
-            result.classification = self._cached(
-                "verdict", _VERDICT_READS, lambda: self._classify(result))
+            result.classification = self.verdict(result.domain, result.fabric)
         with stage(result, "fabric summary"):
             report = copy.deepcopy(self._cached(
                 "fabric summary", _VERDICT_READS,
@@ -200,12 +197,15 @@ class Runner:
                 if behaviour is not None:
                     result.classification = with_behaviour(result.classification, behaviour)
 
-    def _classify(self, result: RunResult):
-        """The verdict, after checking the fabric is finite on the domain's sample points."""
-        case = self.case
-        check_fabric(result.fabric, np.concatenate(sample_points(result.domain)), case.file,
-                     case.params.get("fabric"))
-        return stages.classify_fabric(case, result.fabric, result.domain)
+    def verdict(self, domain, fabric):
+        """The verdict stage's result (the stage cache's when its inputs are unchanged),
+        computed once per run: validation asks for it first when the fabric is analytic, and
+        the verdict stage then reuses it."""
+        if self._verdict is None:
+            self._verdict = self._cached(
+                "verdict", _VERDICT_READS,
+                lambda: stages.checked_verdict(self.case, fabric, domain))
+        return self._verdict
 
     def _discrete(self, result: RunResult, network) -> None:
         """Grain-scale forces, loop potentials and discrete Airy check (docs/theory.md §9),
@@ -284,5 +284,7 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
     ``cache``: reuse unchanged stages of earlier runs (in memory and on disk)."""
     if not isinstance(case, Case):
         case = load_case(case)
-    validate_case(case, out=out, write=write)
-    return Runner(case, on_stage=on_stage, cache=cache).run(out=out, write=write)
+    runner = Runner(case, on_stage=on_stage, cache=cache)
+    # an ill-posed solve is refused by the run itself, with the verdict reported
+    validate_case(case, out=out, write=write, verdict=runner.verdict, refuse_ill_posed=False)
+    return runner.run(out=out, write=write)

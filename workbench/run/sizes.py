@@ -3,7 +3,7 @@
 A solve's unknowns come from the backend when it can say (the SizedBackend capability),
 otherwise from the mesh size: about 2.3 p² A / h² for the two fields (ψ, w) of order p on
 triangles of size h over an area A. Memory is estimated per unknown of a sparse direct solve
-(fill-in included, measured on the fd backend), and a synthetic packing's memory per grain;
+(fill-in included, measured on fd and mfem), and a synthetic packing's memory per grain;
 both are compared with the memory the machine has available now.
 """
 
@@ -14,8 +14,10 @@ import os
 from workbench.errors import SizeError
 from workbench.plugin.capabilities import SizedBackend, SizedSource
 
-#: bytes per unknown of a sparse LU solve, and per grain of a packing with its network
-BYTES_PER_UNKNOWN = 8_000
+#: bytes per unknown of a sparse direct solve, and per grain of a packing with its network.
+#: Measured peak memory above the process baseline: fd 5.3 kB per unknown (41209 unknowns,
+#: 218 MB), mfem order 2 13.8 kB per unknown (52436 unknowns, 725 MB); rounded up.
+BYTES_PER_UNKNOWN = 16_000
 BYTES_PER_GRAIN = 4_000
 #: grains a synthetic packing may have
 MAX_GRAINS = 5_000_000

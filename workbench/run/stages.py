@@ -75,14 +75,32 @@ def packing_domain(case: Case, packing: Packing, network: ContactNetwork,
         raise CaseError(exc.detail, file=case.file, key=exc.key) from None
 
 
-def classify_fabric(case: Case, fabric: FabricField, domain: Domain) -> Classification:
+def classify_fabric(case: Case, fabric: FabricField, domain: Domain,
+                    sample=None) -> Classification:
     """The verdict from the fabric alone (docs/theory.md §6)."""
     from workbench.continuum.verdict import classify
 
     v = case.model.verdict
     return classify(fabric, domain, area_threshold=v.area_threshold,
                     coarse_graining_scale=v.coarse_graining_scale, samples=v.grid_points,
-                    tolerance=v.definite_tolerance, maps=v.maps)
+                    tolerance=v.definite_tolerance, maps=v.maps, sample=sample)
+
+
+def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classification:
+    """The verdict, after checking that the fabric is finite on the verdict's grid and the
+    domain's boundary points (never a verdict on NaN); the fabric is evaluated once for
+    both."""
+    import numpy as np
+
+    from workbench.case import values
+    from workbench.continuum.verdict import sample_points
+
+    grid, _ = sample_points(domain, case.model.verdict.grid_points)
+    _, boundary = values.sample_points(domain)
+    points = np.concatenate([grid, boundary])
+    sample = values.sample_fabric(fabric, points)
+    values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
+    return classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
 
 
 def fabric_report(case: Case, fabric: FabricField, domain: Domain,
@@ -113,7 +131,7 @@ def refuse_ill_posed(case: Case, classification: Classification) -> None:
         f"definite everywhere (negative eigenvalue on {ps['negative_area_fraction']:.1%}, "
         f"|λmin/λmax| ≤ {ps['tolerance']:.0e} on {ps['degenerate_area_fraction']:.1%} of the "
         f"domain, min eigenvalue {ps['min_eigenvalue']:.4g}), so the boundary-value problem "
-        "is ill-posed there (docs/theory.md §6); the verdict is reported")
+        "is ill-posed there (docs/theory.md §6); a run reports the verdict")
 
 
 def build_problem(loads: CaseLoads, domain: Domain, fabric: FabricField,

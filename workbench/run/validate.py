@@ -4,6 +4,7 @@ reason that could have been seen."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -14,19 +15,24 @@ from workbench.case.loader import Case, traction_tables
 from workbench.errors import CaseError, StressgeoError, abbreviate
 from workbench.plugin.capabilities import FileSource
 from workbench.plugin.registry import Registry, default_registry
+from workbench.run import stages
 from workbench.run.outputs import check_output_dir
 from workbench.run.sizes import check_packing_size, check_solve_size, estimate_unknowns
 
 
 def validate_case(case: Case, registry: Registry | None = None, *,
-                  out: str | Path | None = None, write: bool = True) -> None:
+                  out: str | Path | None = None, write: bool = True,
+                  verdict: Callable | None = None, refuse_ill_posed: bool = True) -> None:
     """Raise the first problem found as a StressgeoError naming the file and the key.
 
     With write (a run that writes files, and `stressgeo check`), the output folder (out, or
-    the case's [output] dir) is checked too."""
+    the case's [output] dir) is checked too. An analytic fabric is classified here (by
+    ``verdict(domain, fabric)``: a run's own verdict stage, so that it is computed once), and
+    with refuse_ill_posed a solve on a fabric that is not definite everywhere is refused
+    with the message the run gives (a run refuses it itself, after reporting the verdict)."""
     registry = registry or default_registry()
     try:
-        _validate(case, registry, out, write)
+        _validate(case, registry, out, write, verdict, refuse_ill_posed)
     except StressgeoError as exc:
         if isinstance(exc, CaseError) or case.file in str(exc):
             raise
@@ -37,18 +43,29 @@ def validate_case(case: Case, registry: Registry | None = None, *,
         raise named from exc
 
 
-def _validate(case: Case, registry: Registry, out, write: bool) -> None:
+def _validate(case: Case, registry: Registry, out, write: bool, verdict,
+              refuse_ill_posed: bool) -> None:
     if write:
         check_output_dir(case.output_dir(out), "--out" if out is not None else "[output] dir")
     _fabric_inputs(case, registry)
     _packing_files(case, registry)
-    with symbolic_budget(f"{case.file}: the case's expressions"):
+    budget = f"{case.file}: the case's expressions"
+    with symbolic_budget(budget):
         domain = _domain(case)
         if domain is not None:
             _solve_size(case, registry, domain)
-            _formula_values(case, registry, domain)
+            fabric = _fabric_values(case, registry, domain)
+    classification = None
+    if domain is not None and fabric is not None:   # numeric work: outside the budget
+        classification = verdict(domain, fabric) if verdict else \
+            stages.checked_verdict(case, fabric, domain)
+    if domain is not None:
+        with symbolic_budget(budget):
+            _load_values(case, domain, fabric)
     _packing_size(case, registry)
     _loads_balance(case, registry)
+    if refuse_ill_posed and classification is not None and case.model.solver is not None:
+        stages.refuse_ill_posed(case, classification)
 
 
 def _domain(case: Case):
@@ -89,20 +106,29 @@ def _packing_size(case: Case, registry: Registry) -> None:
                            case.file)
 
 
-def _formula_values(case: Case, registry: Registry, domain) -> None:
-    """Every formula of the case finite and real on the domain's sample points."""
+def _sample_points(domain) -> tuple[np.ndarray, np.ndarray]:
     inside, boundary = values.sample_points(domain)
-    everywhere = np.concatenate([inside, boundary])
-    fabric = None
-    if case.model.packing is None:   # an analytic fabric: cheap to evaluate here
-        params = case.params["fabric"]
-        for key, text in values.expression_keys(params).items():
-            values.check_formula(text, ("x", "y"), everywhere, f"fabric.{key}", case.file)
-        from workbench.plugin.components import Context
-        from workbench.run import stages
+    return inside, np.concatenate([inside, boundary])
 
-        fabric = stages.estimate_fabric(case, registry, Context(case.base_dir))
-        values.check_fabric(fabric, everywhere, case.file, params)
+
+def _fabric_values(case: Case, registry: Registry, domain):
+    """An analytic fabric's formulas finite, real and smooth on the domain's sample points;
+    the fabric they give (None for a packing's fabric, estimated by the run)."""
+    if case.model.packing is not None:
+        return None
+    _, everywhere = _sample_points(domain)
+    params = case.params["fabric"]
+    for key, text in values.expression_keys(params).items():
+        values.check_formula(text, ("x", "y"), everywhere, f"fabric.{key}", case.file)
+        values.check_smooth(text, everywhere, f"fabric.{key}", case.file)
+    from workbench.plugin.components import Context
+
+    return stages.estimate_fabric(case, registry, Context(case.base_dir))
+
+
+def _load_values(case: Case, domain, fabric) -> None:
+    """Every formula of the loads finite and real on the domain's sample points."""
+    inside, everywhere = _sample_points(domain)
     loading = case.model.loading
     if loading is None:
         return
@@ -110,6 +136,7 @@ def _formula_values(case: Case, registry: Registry, domain) -> None:
         import sympy as sp
 
         values.check_formula(loading.psi, ("x", "y"), everywhere, "loading.psi", case.file)
+        values.check_smooth(loading.psi, everywhere, "loading.psi", case.file)
         psi = parse(loading.psi)
         for wrt in ("x", "y", "xx", "xy", "yy"):
             d = sp.diff(psi, *[symbols()[c] for c in wrt])
@@ -157,7 +184,6 @@ def _packing_files(case: Case, registry: Registry) -> None:
                 raise CaseError(f"no such file {str(path)!r}", file=case.file,
                                 key=f"packing.{key}")
     from workbench.plugin.components import Context
-    from workbench.run import stages
 
     stages.load_packing(case, registry, Context(case.base_dir))   # the files' content
 

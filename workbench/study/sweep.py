@@ -286,7 +286,8 @@ def validate_cases(sweep: Sweep) -> None:
     for job in sweep.cases:
         where = f"{sweep.file} case {job.id}"
         try:
-            validate_case(load_case(job.raw, file=where, base_dir=job.base_dir))
+            validate_case(load_case(job.raw, file=where, base_dir=job.base_dir),
+                          refuse_ill_posed=False)   # the run refuses it, with the verdict
         except CaseError:
             raise
         except StressgeoError as exc:  # unbalanced loads and the like: say which case

@@ -1,0 +1,97 @@
+"""Inputs that only fail deep inside a run unless validation sees them: kinks in formulas the
+equation differentiates, fabrics that are not definite, meshing that takes too long. Each is
+refused by `stressgeo check` and `stressgeo run` alike, with one message and exit status 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from workbench import load_case, run_case
+
+from .test_bad_inputs_cli import case_text, cli, refused, write
+
+UNIFORM = '[loading]\nkind = "uniform"\nstress = { xx = 1.0, yy = 2.0, xy = 0.0 }'
+
+
+def exact(psi: str) -> str:
+    return f'[loading]\nkind = "exact"\npsi = "{psi}"'
+
+
+def both_refuse(path, *fragments) -> str:
+    """check and run refuse with the same single line; that line."""
+    line = refused(path, *fragments)
+    assert refused(path, *fragments, command="run") == line
+    return line
+
+
+KINK = ("must be 2 times differentiable in the domain, but it has a kink or jump of abs, "
+        "sign, heaviside, min or max near ")
+
+
+@pytest.mark.parametrize("fxx, loading, key, where, derivative", [
+    ("1 + 0.1*min(x, y)", UNIFORM, "[fabric] Fxx", "(0.0125, 0.0125)", "d2/dxdx"),
+    ("1 + 0.1*abs(x - 0.5)", UNIFORM, "[fabric] Fxx", "(0.5, 0)", "d2/dxdx"),
+    ("1 + 0.1*max(x, 1 - y)", UNIFORM, "[fabric] Fxx", "(0.0125, 0.9875)", "d2/dxdx"),
+    ("1 + 0.1*heaviside(y - 0.3)", UNIFORM, "[fabric] Fxx", "(1, 0.300781)", "d1/dy"),
+    ("1 + 0.1*sign(x - 0.5)", UNIFORM, "[fabric] Fxx", "(0.5, 0)", "d1/dx"),
+    ("1.0", exact("abs(x - 0.5)*y**2"), "[loading] psi", "(0.5, 0)", "d2/dxdx"),
+    ("1 + 0.1*x", exact("max(x, y)**3"), "[loading] psi", "(0.0125, 0.0125)", "d2/dxdx"),
+])
+def test_kinks_are_refused_by_check_and_run(tmp_path, fxx, loading, key, where, derivative):
+    p = write(tmp_path, case_text(fxx=f'"{fxx}"', loading=loading))
+    formula = fxx if key == "[fabric] Fxx" else loading.split('"')[-2]
+    line = both_refuse(p)
+    assert line == (f"error: {p}: {key}: {formula!r} {KINK}(x, y) = {where} (its derivative "
+                    f"{derivative} has a delta there); use a smooth formula")
+    assert not (tmp_path / "out").exists()   # refused before anything ran
+
+
+@pytest.mark.parametrize("fxx, loading", [
+    ("1 + 0.1*max(x, 2)", UNIFORM),           # the kink lies outside the domain: F = 1.2
+    ("1 + 0.1*abs(x + 1)", UNIFORM),          # F = 1.1 + 0.1 x
+    ("1 + 0.1*abs(x - 0.5)**2", UNIFORM),     # abs(u)**2 = u**2 is smooth
+    ("1.0", exact("abs(x + 1)*y**2")),        # ψ = (x + 1) y² in the domain
+])
+def test_switches_that_are_smooth_in_the_domain_run(tmp_path, fxx, loading):
+    p = write(tmp_path, case_text(fxx=f'"{fxx}"', loading=loading))
+    assert cli("check", p)[0] == 0
+    status, _, err = cli("run", p)
+    assert status == 0, err
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    if rep.get("errors"):   # an exact solution: uniform stress, or ψ quadratic in y
+        assert rep["errors"]["sigma_l2_rel"] < 1e-8
+
+
+@pytest.mark.parametrize("fxx, kind, fragment", [
+    ("-1.0", "mixed", "negative eigenvalue on 100.0%"),
+    ("x - 0.05", "mixed", "negative eigenvalue on 5.0%"),   # 2 of the 40 columns of cells
+    ("1e-12", "degenerate", "≤ 1e-09 on 100.0% of the domain"),
+])
+def test_check_refuses_a_solve_on_a_fabric_that_is_not_definite(tmp_path, fxx, kind, fragment):
+    """The message of `check` is the one `run` gives after reporting the verdict."""
+    p = write(tmp_path, case_text(fxx=f'"{fxx}"').replace("[case]", "[verdict]\n"
+                                                          "grid_points = 40\n[case]"))
+    line = refused(p, f"[solver] refused: the type is {kind}", fragment)
+    assert refused(p, command="run") == line
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["verdict"] == "hyperbolic" and rep["stage"] == "solve" and rep["exit_code"] == 2
+    # without a solve there is nothing to refuse: the verdict is the answer
+    q = write(tmp_path, case_text(fxx=f'"{fxx}"').split("[solver]")[0], "verdict.toml")
+    assert cli("check", q)[0] == 0
+
+
+def test_the_fabric_is_sampled_once_for_validation_and_verdict(tmp_path, monkeypatch):
+    """Validation's finite check, the definiteness test and the verdict share one
+    evaluation of an analytic fabric on the sample points."""
+    from workbench.case import values
+
+    calls = []
+    sample = values.sample_fabric
+    monkeypatch.setattr(values, "sample_fabric", lambda f, pts: calls.append(len(pts))
+                        or sample(f, pts))
+    case = load_case(write(tmp_path, case_text(fxx='"1 + 0.2*x*y"')))
+    res = run_case(case, write=False, cache=False)
+    assert res.ok and res.classification.verdict == "elliptic"
+    assert len(calls) == 1
