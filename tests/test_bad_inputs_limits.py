@@ -95,3 +95,56 @@ def test_the_fabric_is_sampled_once_for_validation_and_verdict(tmp_path, monkeyp
     res = run_case(case, write=False, cache=False)
     assert res.ok and res.classification.verdict == "elliptic"
     assert len(calls) == 1
+
+
+# -- the meshing time limit ------------------------------------------------------------------
+
+def test_work_past_the_limit_is_stopped_and_named():
+    import os
+    import time
+
+    from workbench.errors import CaseError, SolverError
+    from workbench.run.sizes import mesh_time_limit, within_mesh_time_limit
+
+    parent = os.getpid()
+    assert within_mesh_time_limit(os.getpid) == parent   # no limit set: in this process
+    with mesh_time_limit(0.3, "c.toml"):
+        assert within_mesh_time_limit(os.getpid) != parent   # a child did the work
+        t0 = time.perf_counter()
+        with pytest.raises(CaseError) as info:
+            within_mesh_time_limit(lambda: time.sleep(30))
+        assert time.perf_counter() - t0 < 5
+        assert str(info.value) == ("c.toml: [solver] mesh_time_limit: meshing the domain took "
+                                   "longer than 0.3 s and was stopped; use a coarser h (or "
+                                   "fewer refine points), or raise mesh_time_limit")
+
+        def fails():
+            raise SolverError("mfem: no triangles")
+
+        with pytest.raises(SolverError, match="no triangles"):   # the child's error, here
+            within_mesh_time_limit(fails)
+    assert not [c for c in __import__("multiprocessing").active_children()]
+
+
+@pytest.mark.requires("mfem", "gmsh")
+def test_meshing_longer_than_mesh_time_limit_is_refused(tmp_path):
+    """A disk at h = 0.02 has about 18000 triangles (about 0.25 s of gmsh): a limit of 0.01 s
+    stops it; the report is written, the run exits 2."""
+    disk = 'shape = "disk"\ncenter = [0.0, 0.0]\nradius = 1.0'
+    text = case_text(domain=disk, backend="mfem", h=0.02).replace(
+        "h = 0.02", "h = 0.02\norder = 2\nmesh_time_limit = 0.01")
+    p = write(tmp_path, text)
+    assert cli("check", p)[0] == 0   # how long gmsh takes is known only by meshing
+    line = refused(p, command="run")
+    assert line == (f"error: {p}: [solver] mesh_time_limit: meshing the domain took longer "
+                    "than 0.01 s and was stopped; use a coarser h (or fewer refine points), "
+                    "or raise mesh_time_limit")
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["status"] == "failed" and rep["stage"] == "solve" and rep["exit_code"] == 2
+    assert rep["verdict"] == "elliptic"
+    p.write_text(text.replace("mesh_time_limit = 0.01", "mesh_time_limit = 60.0")
+                 .replace("h = 0.02", "h = 0.2").replace(disk, 'shape = "rectangle"\n'
+                                                        'bounds = [0.0, 0.0, 1.0, 1.0]'))
+    assert cli("run", p)[0] == 0   # a mesh within the limit, made in a child process
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["errors"]["sigma_l2_rel"] < 1e-8   # uniform stress: ψ quadratic, exact for p = 2

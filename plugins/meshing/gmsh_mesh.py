@@ -20,6 +20,7 @@ import numpy as np
 from workbench.errors import SolverError
 from workbench.geometry.boundary import boundary_edges
 from workbench.geometry.domain import Arc, Domain
+from workbench.run.sizes import within_mesh_time_limit
 
 
 @dataclass
@@ -62,6 +63,15 @@ class GmshMesher:
 
     # -- context -----------------------------------------------------------------------------
     def __enter__(self) -> GmshMesher:
+        # within a run's meshing time limit, gmsh meshes in a child process stopped at the
+        # limit; this process then opens a .geo file's CAD curves alone, for projection
+        self.mesh, self._cad = within_mesh_time_limit(self._mesh_apart, here=self._mesh_here)
+        if self._gmsh is None and self._cad and self.domain.shape == "file":
+            self._start()
+            self._gmsh.open(str(self.domain.params["file"]))
+        return self
+
+    def _start(self) -> None:
         import gmsh
 
         self._gmsh = gmsh
@@ -69,12 +79,19 @@ class GmshMesher:
             gmsh.finalize()
         gmsh.initialize(readConfigFiles=False)
         gmsh.option.setNumber("General.Terminal", 0)
+
+    def _mesh_here(self) -> tuple[LinearMesh, bool]:
+        self._start()
         try:
-            self.mesh = self._build()
+            return self._build(), self._cad
         except Exception:
-            gmsh.finalize()
+            self._gmsh.finalize()
             raise
-        return self
+
+    def _mesh_apart(self) -> tuple[LinearMesh, bool]:
+        out = self._mesh_here()
+        self._gmsh.finalize()
+        return out
 
     def __exit__(self, *exc) -> None:
         if self._gmsh is not None and self._gmsh.isInitialized():

@@ -127,6 +127,8 @@ class SolverSpec(PluginSection):
     backend: str
     #: validation refuses a solve whose estimated unknowns exceed this
     max_unknowns: int = Field(default=2_000_000, gt=0)
+    #: seconds meshing (gmsh's 2D mesh of the domain) may take before it is stopped
+    mesh_time_limit: float = Field(default=600.0, gt=0)
 
 
 class PackingSpec(PluginSection):

@@ -4,14 +4,22 @@ A solve's unknowns come from the backend when it can say (the SizedBackend capab
 otherwise from the mesh size: about 2.3 p² A / h² for the two fields (ψ, w) of order p on
 triangles of size h over an area A. Memory is estimated per unknown of a sparse direct solve
 (fill-in included, measured on fd and mfem), and a synthetic packing's memory per grain;
-both are compared with the memory the machine has available now.
+both are compared with the memory the machine has available now. Meshing, whose work the
+unknowns do not bound (a ``.geo`` script sets its own sizes), has a wall-clock limit: the run
+sets it with :func:`mesh_time_limit`, and a mesher runs its work through
+:func:`within_mesh_time_limit`, in a child process that is stopped at the limit (a library's
+C++ loop cannot be interrupted from Python).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import TypeVar
 
-from workbench.errors import SizeError
+from workbench.errors import CaseError, ComputationError, SizeError
 from workbench.plugin.capabilities import SizedBackend, SizedSource
 
 #: bytes per unknown of a sparse direct solve, and per grain of a packing with its network.
@@ -83,3 +91,68 @@ def check_packing_size(source, params, file: str) -> None:
     if need > have:
         raise SizeError(f"{file}: [packing] size: about {grains:.3g} grains would need about "
                         f"{_gib(need)} of memory, more than the {_gib(have)} available")
+
+
+#: (seconds, case file) of the meshing time limit of the run in progress
+_MESH_LIMIT: ContextVar[tuple[float, str] | None] = ContextVar("mesh_time_limit", default=None)
+T = TypeVar("T")
+
+
+@contextmanager
+def mesh_time_limit(seconds: float, file: str) -> Iterator[None]:
+    """Meshing inside this block stops after ``seconds`` ([solver] mesh_time_limit of the
+    case ``file``)."""
+    token = _MESH_LIMIT.set((float(seconds), file))
+    try:
+        yield
+    finally:
+        _MESH_LIMIT.reset(token)
+
+
+def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None = None) -> T:
+    """work() (it must return something picklable), in a forked child process stopped at the
+    run's meshing time limit with a CaseError naming the case file and the key; ``here()``
+    (default work()) in this process when no limit is set or the platform cannot fork."""
+    limit = _MESH_LIMIT.get()
+    if limit is None or not hasattr(os, "fork"):
+        return (here or work)()
+    import multiprocessing as mp
+
+    seconds, file = limit
+    ctx = mp.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(target=_child, args=(work, send), daemon=True)
+    child.start()
+    send.close()
+    try:
+        if not receive.poll(seconds):
+            raise CaseError(f"meshing the domain took longer than {seconds:g} s and was "
+                            "stopped; use a coarser h (or fewer refine points), or raise "
+                            "mesh_time_limit", file=file, key="solver.mesh_time_limit")
+        try:
+            ok, value = receive.recv()
+        except EOFError:   # the child died without an answer (a crash inside the library)
+            child.join()
+            raise ComputationError(f"{file}: meshing the domain failed: the mesher's process "
+                                   f"ended with status {child.exitcode}") from None
+    finally:
+        if child.is_alive():
+            child.kill()
+        child.join()
+        receive.close()
+    if not ok:
+        raise value
+    return value
+
+
+def _child(work, send) -> None:
+    try:
+        result = (True, work())
+    except BaseException as exc:   # handed to the parent, which raises it
+        result = (False, exc)
+    try:
+        send.send(result)
+    except Exception as exc:   # an unpicklable exception: its message
+        send.send((False, RuntimeError(f"{type(result[1]).__name__}: {result[1]}")
+                   if not result[0] else exc))
+    send.close()

@@ -151,9 +151,11 @@ def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tupl
 def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
     """The continuum solution by the case's backend (holes handled by superposition)."""
     from workbench.continuum.holes import solve_with_holes
+    from workbench.run.sizes import mesh_time_limit
 
     backend = registry.get("backend", case.model.solver.backend)()
-    return solve_with_holes(backend, problem, case.params["solver"])
+    with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
+        return solve_with_holes(backend, problem, case.params["solver"])
 
 
 def coulomb(fabric: FabricField, packing: Packing, solution: Solution) -> dict | None:
