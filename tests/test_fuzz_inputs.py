@@ -87,7 +87,8 @@ NASTY_TOKENS = ['nan', 'inf', '-inf', '-1', '0', '0.0', '1e308', '1e-308', '1e40
                 '"/dev/null"', '"mfem"', '"file"', '"polygon"', '"disk"', '"annulus"', '[1.0]',
                 '[0.0, 0.0, 0.0, 0.0]', '"exact"', '"traction"', '"packing"', '"theta"',
                 '-0.0', '1', '2', '12345678901234567890', '[nan, 1.0]', '"\\u0000"', '#', '=',
-                '[', ']', '{', '}', ',', '\n', '"é"']
+                '[', ']', '{', '}', ',', '\n', '"é"', '"min(x, y)"', '"abs(x - 0.5)"',
+                '"1 - x"', '0.001', '"x*y"']
 
 TOKEN = re.compile(r'\s+|[\[\]{}=,]|"[^"\n]*"|[^\s\[\]{}=,"]+')
 
@@ -122,14 +123,23 @@ def check_and_run(case_path: Path) -> tuple[int, int]:
         assert code_r == 2, (err_c, err_r)   # what check refuses, run refuses
     if code_c == 0 and code_r != 0:   # accepted, then refused cleanly: it says why
         assert (case_path.parent / "out" / "report.json").is_file() or "output" in err_r
+        # check classifies an analytic fabric as the run does: it predicts this refusal
+        assert "not positive definite everywhere" not in err_r or "[packing]" in \
+            case_path.read_text(errors="replace"), (err_c, err_r)
     return code_c, code_r
 
 
 def mutate_tokens(text: str, ops) -> str:
+    """Token-wise edits; "value" replaces the value of a key (the TOML stays valid more often,
+    so that validation, not the TOML parser, is what the example meets)."""
     tokens = TOKEN.findall(text)
     for kind, where, token in ops:
         k = where % max(len(tokens), 1)
-        if kind == "replace" and tokens:
+        values = [i for i in range(1, len(tokens)) if tokens[i].strip()
+                  and [t for t in tokens[:i] if t.strip()][-1:] == ["="]]
+        if kind == "value" and values:
+            tokens[values[where % len(values)]] = token
+        elif kind == "replace" and tokens:
             tokens[k] = token
         elif kind == "delete" and tokens:
             del tokens[k]
@@ -155,7 +165,8 @@ def mutate_bytes(data: bytes, ops) -> bytes:
     return bytes(b)
 
 
-token_ops = st.lists(st.tuples(st.sampled_from(["replace", "delete", "duplicate", "insert"]),
+token_ops = st.lists(st.tuples(st.sampled_from(["value", "value", "replace", "delete",
+                                                "duplicate", "insert"]),
                                st.integers(0, 10**6), st.sampled_from(NASTY_TOKENS)),
                      min_size=1, max_size=3)
 byte_ops = st.lists(st.tuples(st.sampled_from(["flip", "insert", "delete", "truncate"]),

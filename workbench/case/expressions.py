@@ -340,7 +340,8 @@ class NumericExpression:
 
 def _evaluate(f, arrays: dict) -> np.ndarray:
     shape = np.broadcast(*arrays.values()).shape if arrays else ()
-    out = f(arrays) if callable(f) else f
+    with np.errstate(all="ignore"):   # NaN and inf are validation's to name, not warnings
+        out = f(arrays) if callable(f) else f
     return np.broadcast_to(np.asarray(out, dtype=float), shape).copy()
 
 

@@ -54,7 +54,7 @@ class Runner:
         self.cache = cache              # False: no stage cache, in memory or on disk
         self.reused: list[str] = []     # stages whose result came from the cache
         self.from_disk: list[str] = []  # ... of those, the ones read from disk
-        self._verdict = None
+        self._fabric = self._verdict = None
 
     def _versions(self, kinds: tuple[str, ...]) -> tuple:
         """What computes a cached stage: the core's code, and the distribution (name,
@@ -144,9 +144,7 @@ class Runner:
                 result.packing = self.context.packing
                 result.extra["packing"] = result.packing.summary()
         with stage(result, "fabric"):
-            result.fabric = self._cached(
-                "fabric", ("packing", "fabric"),
-                lambda: stages.estimate_fabric(case, self.registry, self.context))
+            result.fabric = self.fabric()
         if m.packing is not None:
             with stage(result, "network"):
                 network = stages.contact_network(result.packing, result.fabric)
@@ -197,10 +195,18 @@ class Runner:
                 if behaviour is not None:
                     result.classification = with_behaviour(result.classification, behaviour)
 
+    # validation asks for the fabric and verdict of an analytic fabric first, the stages of
+    # the run then reuse them: each is computed (or read from the stage cache) once per run
+    def fabric(self):
+        """The fabric stage's result (the stage cache's when its inputs are unchanged)."""
+        if self._fabric is None:
+            self._fabric = self._cached(
+                "fabric", ("packing", "fabric"),
+                lambda: stages.estimate_fabric(self.case, self.registry, self.context))
+        return self._fabric
+
     def verdict(self, domain, fabric):
-        """The verdict stage's result (the stage cache's when its inputs are unchanged),
-        computed once per run: validation asks for it first when the fabric is analytic, and
-        the verdict stage then reuses it."""
+        """The verdict stage's result (the stage cache's when its inputs are unchanged)."""
         if self._verdict is None:
             self._verdict = self._cached(
                 "verdict", _VERDICT_READS,
@@ -286,5 +292,5 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
         case = load_case(case)
     runner = Runner(case, on_stage=on_stage, cache=cache)
     # an ill-posed solve is refused by the run itself, with the verdict reported
-    validate_case(case, out=out, write=write, verdict=runner.verdict, refuse_ill_posed=False)
+    validate_case(case, out=out, write=write, run=runner, refuse_ill_posed=False)
     return runner.run(out=out, write=write)

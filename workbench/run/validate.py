@@ -4,8 +4,8 @@ reason that could have been seen."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,20 +19,24 @@ from workbench.run import stages
 from workbench.run.outputs import check_output_dir
 from workbench.run.sizes import check_packing_size, check_solve_size, estimate_unknowns
 
+if TYPE_CHECKING:
+    from workbench.run.runner import Runner
+
 
 def validate_case(case: Case, registry: Registry | None = None, *,
                   out: str | Path | None = None, write: bool = True,
-                  verdict: Callable | None = None, refuse_ill_posed: bool = True) -> None:
+                  run: Runner | None = None, refuse_ill_posed: bool = True) -> None:
     """Raise the first problem found as a StressgeoError naming the file and the key.
 
     With write (a run that writes files, and `stressgeo check`), the output folder (out, or
-    the case's [output] dir) is checked too. An analytic fabric is classified here (by
-    ``verdict(domain, fabric)``: a run's own verdict stage, so that it is computed once), and
-    with refuse_ill_posed a solve on a fabric that is not definite everywhere is refused
-    with the message the run gives (a run refuses it itself, after reporting the verdict)."""
+    the case's [output] dir) is checked too. An analytic fabric is estimated and classified
+    here (by the fabric and verdict stages of ``run``, the run this validation precedes, so
+    that each is computed once), and with refuse_ill_posed a solve on a fabric that is not
+    definite everywhere is refused with the message the run gives (a run refuses it itself,
+    after reporting the verdict)."""
     registry = registry or default_registry()
     try:
-        _validate(case, registry, out, write, verdict, refuse_ill_posed)
+        _validate(case, registry, out, write, run, refuse_ill_posed)
     except StressgeoError as exc:
         if isinstance(exc, CaseError) or case.file in str(exc):
             raise
@@ -43,7 +47,7 @@ def validate_case(case: Case, registry: Registry | None = None, *,
         raise named from exc
 
 
-def _validate(case: Case, registry: Registry, out, write: bool, verdict,
+def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | None,
               refuse_ill_posed: bool) -> None:
     if write:
         check_output_dir(case.output_dir(out), "--out" if out is not None else "[output] dir")
@@ -54,10 +58,10 @@ def _validate(case: Case, registry: Registry, out, write: bool, verdict,
         domain = _domain(case)
         if domain is not None:
             _solve_size(case, registry, domain)
-            fabric = _fabric_values(case, registry, domain)
+            fabric = _fabric_values(case, registry, domain, run)
     classification = None
     if domain is not None and fabric is not None:   # numeric work: outside the budget
-        classification = verdict(domain, fabric) if verdict else \
+        classification = run.verdict(domain, fabric) if run else \
             stages.checked_verdict(case, fabric, domain)
     if domain is not None:
         with symbolic_budget(budget):
@@ -111,7 +115,7 @@ def _sample_points(domain) -> tuple[np.ndarray, np.ndarray]:
     return inside, np.concatenate([inside, boundary])
 
 
-def _fabric_values(case: Case, registry: Registry, domain):
+def _fabric_values(case: Case, registry: Registry, domain, run: Runner | None):
     """An analytic fabric's formulas finite, real and smooth on the domain's sample points;
     the fabric they give (None for a packing's fabric, estimated by the run)."""
     if case.model.packing is not None:
@@ -121,6 +125,8 @@ def _fabric_values(case: Case, registry: Registry, domain):
     for key, text in values.expression_keys(params).items():
         values.check_formula(text, ("x", "y"), everywhere, f"fabric.{key}", case.file)
         values.check_smooth(text, everywhere, f"fabric.{key}", case.file)
+    if run is not None:
+        return run.fabric()
     from workbench.plugin.components import Context
 
     return stages.estimate_fabric(case, registry, Context(case.base_dir))
