@@ -36,6 +36,7 @@ KINK = ("must be 2 times differentiable in the domain, but it has a kink or jump
     ("1 + 0.1*max(x, 1 - y)", UNIFORM, "[fabric] Fxx", "(0.0125, 0.9875)", "d2/dxdx"),
     ("1 + 0.1*heaviside(y - 0.3)", UNIFORM, "[fabric] Fxx", "(1, 0.300781)", "d1/dy"),
     ("1 + 0.1*sign(x - 0.5)", UNIFORM, "[fabric] Fxx", "(0.5, 0)", "d1/dx"),
+    ("1 + 0.1*x**2*abs(x - 0.5)", UNIFORM, "[fabric] Fxx", "(0.5, 0)", "d2/dxdx"),  # 0.25 δ
     ("1.0", exact("abs(x - 0.5)*y**2"), "[loading] psi", "(0.5, 0)", "d2/dxdx"),
     ("1 + 0.1*x", exact("max(x, y)**3"), "[loading] psi", "(0.0125, 0.0125)", "d2/dxdx"),
 ])
@@ -52,6 +53,8 @@ def test_kinks_are_refused_by_check_and_run(tmp_path, fxx, loading, key, where, 
     ("1 + 0.1*max(x, 2)", UNIFORM),           # the kink lies outside the domain: F = 1.2
     ("1 + 0.1*abs(x + 1)", UNIFORM),          # F = 1.1 + 0.1 x
     ("1 + 0.1*abs(x - 0.5)**2", UNIFORM),     # abs(u)**2 = u**2 is smooth
+    ("1 + 0.1*abs(x - 0.5)**3", UNIFORM),     # twice differentiable: 6 u² δ(u) is zero
+    ("1 + 0.1*abs(x*x + y*y - 0.25)**3", UNIFORM),   # ... along a circle too
     ("1.0", exact("abs(x + 1)*y**2")),        # ψ = (x + 1) y² in the domain
 ])
 def test_switches_that_are_smooth_in_the_domain_run(tmp_path, fxx, loading):

@@ -93,18 +93,55 @@ def _near_zero(values: np.ndarray, points: np.ndarray) -> str:
     return f"(x, y) = ({x:.6g}, {y:.6g})"
 
 
-def delta_in_domain(expr, points: np.ndarray):
-    """The first DiracDelta of a sympy expression whose argument changes sign on the points
-    (it is not zero in the domain), with the point nearest to it; None when there is none."""
-    import sympy as sp
-
+def _values(expr, points: np.ndarray) -> np.ndarray:
     from workbench.case.expressions import lambdify_xy
 
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return np.real(np.asarray(lambdify_xy(expr)(points[:, 0], points[:, 1]),
+                                  dtype=complex))
+
+
+def _zero_set(arg, points: np.ndarray, a: np.ndarray, pairs: int = 400) -> np.ndarray:
+    """Points where arg = 0, by bisection between sample points of opposite sign and their
+    nearest neighbour of the other sign."""
+    from scipy.spatial import cKDTree
+
+    neg, pos = points[a < 0], points[a > 0]
+    neg = neg[:: max(len(neg) // pairs, 1)]
+    lo, hi = neg, pos[cKDTree(pos).query(neg)[1]]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        below = _values(arg, mid) < 0
+        lo, hi = np.where(below[:, None], mid, lo), np.where(below[:, None], hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _vanishes(expr, delta, points: np.ndarray, a: np.ndarray) -> bool:
+    """Whether c·δ(a), the delta's term in expr, is zero: c vanishes where a does (|u|³ is
+    twice differentiable though sympy writes 6u²δ(u) in its second derivative). A derivative
+    of a delta (δ'(a), from a jump) is never taken as zero."""
+    import sympy as sp
+
+    if len(delta.args) > 1 and delta.args[1] != 0:
+        return False
+    c = sp.expand(expr).coeff(delta)
+    if c.has(sp.DiracDelta):
+        return False
+    scale = max(1.0, float(np.nanmax(np.abs(_values(c, points)), initial=0.0)))
+    on = np.abs(_values(c, _zero_set(delta.args[0], points, a)))
+    return bool(np.all(np.isfinite(on)) and on.max(initial=0.0) <= 1e-8 * scale)
+
+
+def delta_in_domain(expr, points: np.ndarray):
+    """The first term c·δ(a) of a sympy expression that is not zero in the domain (a changes
+    sign on the points and c does not vanish where a does), with the point nearest to it;
+    None when there is none."""
+    import sympy as sp
+
     for delta in sorted(expr.atoms(sp.DiracDelta), key=str):
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            a = lambdify_xy(delta.args[0])(points[:, 0], points[:, 1])
-        if _changes_sign(a):
+        a = _values(delta.args[0], points)
+        if _changes_sign(a) and not _vanishes(expr, delta, points, a):
             return delta, _near_zero(a, points)
     return None
 
