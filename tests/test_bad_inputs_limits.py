@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from workbench import load_case, run_case
@@ -83,6 +84,34 @@ def test_check_refuses_a_solve_on_a_fabric_that_is_not_definite(tmp_path, fxx, k
     # without a solve there is nothing to refuse: the verdict is the answer
     q = write(tmp_path, case_text(fxx=f'"{fxx}"').split("[solver]")[0], "verdict.toml")
     assert cli("check", q)[0] == 0
+
+
+def test_a_fabric_degenerate_only_on_the_boundary_is_refused_by_check_too(tmp_path):
+    """atan2(y, y) is π/4 inside the unit square and 0 on its side y = 0: the verdict's cell
+    centres never see it, the backends do (found by the fuzz test)."""
+    p = write(tmp_path, case_text(fxx='"atan2(y, y)"'))
+    line = both_refuse(p)
+    assert line == (f"error: {p}: [solver] refused: the fabric is definite inside the domain "
+                    "but not on its boundary (type degenerate at (x, y) = (0, 0), λmin/λmax "
+                    "0), so the boundary-value problem is ill-posed there (docs/theory.md §6); "
+                    "a run reports the verdict")
+    ps = json.loads((tmp_path / "out" / "report.json").read_text())["classification"][
+        "principal_symbol"]
+    assert ps["type"] == "elliptic" and ps["min_eigenvalue_ratio"] == pytest.approx(np.pi / 4)
+    assert ps["boundary"] == {"type": "degenerate", "point": [0.0, 0.0],
+                              "min_eigenvalue_ratio": 0.0}
+
+
+@pytest.mark.parametrize("loading, fxx, key, fragment", [
+    (exact("-(x*1e300)"), "1.0", "[loading] psi",
+     "'-(x*1e300)' is too large (-1.25e+298; at most 1e+100 in magnitude) at (x, y) = "
+     "(0.0125, 0.0125)"),
+    (UNIFORM, "1e200*(1 + x)", "[fabric] Fxx", "is too large (1.012e+200; at most 1e+100"),
+])
+def test_values_too_large_to_square_are_refused(tmp_path, loading, fxx, key, fragment):
+    """ψ = -1e300 x is finite, but the solve squares it: the run reported σ ~ 1e287 against an
+    exact 0, with NaN errors (found by the fuzz test)."""
+    both_refuse(write(tmp_path, case_text(fxx=f'"{fxx}"', loading=loading)), key, fragment)
 
 
 def test_the_fabric_is_sampled_once_for_validation_and_verdict(tmp_path, monkeypatch):

@@ -29,6 +29,9 @@ BOUNDARY_SAMPLES = 257
 INTERIOR_SAMPLES = 40
 #: relative change of ∫|t| under refinement beyond which a traction is called singular
 SINGULAR_CHANGE = 1e-2
+#: largest magnitude of a formula's value: a solve squares values (norms, errors, ψ/h²), so
+#: 1e300 is finite but overflows there
+MAX_VALUE = 1e100
 
 
 def sample_points(domain: Domain) -> tuple[np.ndarray, np.ndarray]:
@@ -48,14 +51,18 @@ def first_bad(values, points: np.ndarray) -> str | None:
     imag = np.abs(v.imag) > 1e-12 * np.maximum(1.0, np.abs(v.real)) if np.iscomplexobj(v) \
         else np.zeros(v.shape, dtype=bool)
     real = v.real if np.iscomplexobj(v) else v.astype(float)
-    bad = (~np.isfinite(real) | imag).any(axis=1)
+    with np.errstate(invalid="ignore"):
+        wrong = ~(np.abs(real) <= MAX_VALUE) | imag
+    bad = wrong.any(axis=1)
     if not bad.any():
         return None
     k = int(np.argmax(bad))
     row = v[k]
-    j = int(np.argmax(~np.isfinite(real[k]) | imag[k]))
+    j = int(np.argmax(wrong[k]))
     what = (f"complex ({complex(row[j]):.4g})" if imag[k, j] else
-            "NaN" if np.isnan(real[k, j]) else f"infinite ({float(real[k, j])})")
+            "NaN" if np.isnan(real[k, j]) else f"infinite ({float(real[k, j])})"
+            if not np.isfinite(real[k, j]) else
+            f"too large ({float(real[k, j]):.4g}; at most {MAX_VALUE:g} in magnitude)")
     x, y = points[k]
     return f"{what} at (x, y) = ({x:.6g}, {y:.6g})"
 
@@ -183,7 +190,8 @@ def check_formula(text, variables, points: np.ndarray, key: str, file: str,
     problem = first_bad(values, points)
     if problem:
         raise CaseError(f"{what or repr(abbreviate(str(text)))} is {problem}; expected a "
-                        "finite real value everywhere in the domain", file=file, key=key)
+                        f"finite real value (at most {MAX_VALUE:g} in magnitude) everywhere in "
+                        "the domain", file=file, key=key)
 
 
 def _evaluate_derived(expr, points: np.ndarray, theta, what: str, key: str, file: str):
@@ -244,7 +252,8 @@ def check_fabric(fabric, points: np.ndarray, file: str, params=None, sample=None
         problem = first_bad(values, points)
         if problem is None:
             continue
-        bad = ~np.isfinite(values)
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(values) <= MAX_VALUE)
         comp = labels[int(np.argmax(bad.any(axis=0)))]
         leaf = comp.lstrip("Δ")
         key = f"fabric.{leaf}" if params is not None and leaf in type(params).model_fields \

@@ -26,7 +26,8 @@ from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
 from workbench.geometry.domain import Domain
 
-__all__ = ["Classification", "classify", "definite_everywhere", "sample_points",
+__all__ = ["Classification", "classify", "definite_everywhere", "boundary_definiteness",
+           "sample_points",
            "sample_grid", "with_behaviour", "largest_generalised_eigenvalue",
            "DEFINITE_TOLERANCE"]
 
@@ -133,9 +134,24 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
     return decide(numbers)
 
 
+def boundary_definiteness(F: np.ndarray, points: np.ndarray,
+                          tol: float = DEFINITE_TOLERANCE) -> dict | None:
+    """Where F (at points of the boundary, which the cell centres of the verdict's grid do
+    not reach) is not definite by the type test: its type there, the point of the smallest
+    λmin/λmax and that ratio; None where it is definite at every point."""
+    kind, numbers, (ratio, _) = _type(F, tol)
+    if kind == "elliptic":
+        return None
+    x, y = points[int(np.argmin(ratio))]
+    return {"type": kind, "point": [float(x), float(y)],
+            "min_eigenvalue_ratio": numbers["min_eigenvalue_ratio"]}
+
+
 def definite_everywhere(classification: Classification) -> bool:
-    """The type is elliptic: what the solver accepts."""
-    return classification.numbers["type"] == "elliptic"
+    """The type is elliptic, and F is definite on the boundary too when it was sampled there
+    (``principal_symbol.boundary``): what the solver accepts."""
+    return classification.numbers["type"] == "elliptic" and \
+        not classification.numbers["principal_symbol"].get("boundary")
 
 
 def _type_reason(ps: dict) -> str:

@@ -93,14 +93,19 @@ def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classifi
     import numpy as np
 
     from workbench.case import values
-    from workbench.continuum.verdict import sample_points
+    from workbench.continuum.verdict import boundary_definiteness, sample_points
 
     grid, _ = sample_points(domain, case.model.verdict.grid_points)
     _, boundary = values.sample_points(domain)
     points = np.concatenate([grid, boundary])
     sample = values.sample_fabric(fabric, points)
     values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
-    return classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
+    out = classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
+    edge = boundary_definiteness(sample.F[len(grid):], boundary,
+                                 case.model.verdict.definite_tolerance)
+    if edge is not None:   # the backends evaluate F on the boundary too: they would refuse
+        out.numbers["principal_symbol"]["boundary"] = edge
+    return out
 
 
 def fabric_report(case: Case, fabric: FabricField, domain: Domain,
@@ -126,6 +131,14 @@ def refuse_ill_posed(case: Case, classification: Classification) -> None:
     if definite_everywhere(classification):
         return
     ps = classification.numbers["principal_symbol"]
+    if ps["type"] == "elliptic":   # definite inside, not on the boundary
+        b = ps["boundary"]
+        raise FabricError(
+            f"{case.file}: [solver] refused: the fabric is definite inside the domain but not "
+            f"on its boundary (type {b['type']} at (x, y) = ({b['point'][0]:.6g}, "
+            f"{b['point'][1]:.6g}), λmin/λmax {b['min_eigenvalue_ratio']:.3g}), so the "
+            "boundary-value problem is ill-posed there (docs/theory.md §6); a run reports the "
+            "verdict")
     raise FabricError(
         f"{case.file}: [solver] refused: the type is {ps['type']}, the fabric is not positive "
         f"definite everywhere (negative eigenvalue on {ps['negative_area_fraction']:.1%}, "
