@@ -155,7 +155,6 @@ def test_work_past_the_limit_is_stopped_and_named():
 
         with pytest.raises(SolverError, match="no triangles"):   # the child's error, here
             within_mesh_time_limit(fails)
-    assert not [c for c in __import__("multiprocessing").active_children()]
 
 
 @pytest.mark.requires("mfem", "gmsh")

@@ -112,47 +112,56 @@ def mesh_time_limit(seconds: float, file: str) -> Iterator[None]:
 def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None = None) -> T:
     """work() (it must return something picklable), in a forked child process stopped at the
     run's meshing time limit with a CaseError naming the case file and the key; ``here()``
-    (default work()) in this process when no limit is set or the platform cannot fork."""
+    (default work()) in this process when no limit is set or the platform cannot fork. The
+    child is a plain fork (not a multiprocessing Process), so that daemonic workers, which
+    multiprocessing forbids children, can mesh within the limit too."""
     limit = _MESH_LIMIT.get()
     if limit is None or not hasattr(os, "fork"):
         return (here or work)()
-    import multiprocessing as mp
+    import pickle
+    import select
+    import signal
+    import time
 
     seconds, file = limit
-    ctx = mp.get_context("fork")
-    receive, send = ctx.Pipe(duplex=False)
-    child = ctx.Process(target=_child, args=(work, send), daemon=True)
-    child.start()
-    send.close()
-    try:
-        if not receive.poll(seconds):
-            raise CaseError(f"meshing the domain took longer than {seconds:g} s and was "
-                            "stopped; use a coarser h (or fewer refine points), or raise "
-                            "mesh_time_limit", file=file, key="solver.mesh_time_limit")
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:   # the child: do the work, send the pickled outcome, leave at once
+        os.close(read)
         try:
-            ok, value = receive.recv()
-        except EOFError:   # the child died without an answer (a crash inside the library)
-            child.join()
-            raise ComputationError(f"{file}: meshing the domain failed: the mesher's process "
-                                   f"ended with status {child.exitcode}") from None
+            data = pickle.dumps((True, work()))
+        except BaseException as exc:   # handed to the parent, which raises it
+            try:
+                data = pickle.dumps((False, exc))
+            except Exception:   # an exception that does not pickle: its message
+                data = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+        with os.fdopen(write, "wb") as fh:
+            fh.write(data)
+        os._exit(0)
+    os.close(write)
+    chunks, deadline, status = [], time.monotonic() + seconds, None
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([read], [], [], left)[0]:
+                raise CaseError(f"meshing the domain took longer than {seconds:g} s and was "
+                                "stopped; use a coarser h (or fewer refine points), or raise "
+                                "mesh_time_limit", file=file, key="solver.mesh_time_limit")
+            chunk = os.read(read, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
     finally:
-        if child.is_alive():
-            child.kill()
-        child.join()
-        receive.close()
+        os.close(read)
+        try:
+            os.kill(pid, signal.SIGKILL)   # gone already when it answered
+        except ProcessLookupError:  # pragma: no cover - reaped by someone else
+            pass
+        status = os.waitpid(pid, 0)[1]
+    if not chunks:   # the child died without an answer (a crash inside the library)
+        raise ComputationError(f"{file}: meshing the domain failed: the mesher's process "
+                               f"ended with status {status}")
+    ok, value = pickle.loads(b"".join(chunks))
     if not ok:
         raise value
     return value
-
-
-def _child(work, send) -> None:
-    try:
-        result = (True, work())
-    except BaseException as exc:   # handed to the parent, which raises it
-        result = (False, exc)
-    try:
-        send.send(result)
-    except Exception as exc:   # an unpicklable exception: its message
-        send.send((False, RuntimeError(f"{type(result[1]).__name__}: {result[1]}")
-                   if not result[0] else exc))
-    send.close()
