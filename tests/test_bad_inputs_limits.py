@@ -159,11 +159,11 @@ def test_work_past_the_limit_is_stopped_and_named():
 
 @pytest.mark.requires("mfem", "gmsh")
 def test_meshing_longer_than_mesh_time_limit_is_refused(tmp_path):
-    """A disk at h = 0.02 has about 18000 triangles (about 0.25 s of gmsh): a limit of 0.01 s
+    """A disk at h = 0.015 has about 33000 triangles (about 0.5 s of gmsh): a limit of 0.01 s
     stops it; the report is written, the run exits 2."""
     disk = 'shape = "disk"\ncenter = [0.0, 0.0]\nradius = 1.0'
-    text = case_text(domain=disk, backend="mfem", h=0.02).replace(
-        "h = 0.02", "h = 0.02\norder = 2\nmesh_time_limit = 0.01")
+    text = case_text(domain=disk, backend="mfem", h=0.015).replace(
+        "h = 0.015", "h = 0.015\norder = 2\nmesh_time_limit = 0.01")
     p = write(tmp_path, text)
     assert cli("check", p)[0] == 0   # how long gmsh takes is known only by meshing
     line = refused(p, command="run")
@@ -174,8 +174,8 @@ def test_meshing_longer_than_mesh_time_limit_is_refused(tmp_path):
     assert rep["status"] == "failed" and rep["stage"] == "solve" and rep["exit_code"] == 2
     assert rep["verdict"] == "elliptic"
     p.write_text(text.replace("mesh_time_limit = 0.01", "mesh_time_limit = 60.0")
-                 .replace("h = 0.02", "h = 0.2").replace(disk, 'shape = "rectangle"\n'
+                 .replace("h = 0.015", "h = 0.2").replace(disk, 'shape = "rectangle"\n'
                                                         'bounds = [0.0, 0.0, 1.0, 1.0]'))
-    assert cli("run", p)[0] == 0   # a mesh within the limit, made in a child process
+    assert cli("run", p)[0] == 0   # a small mesh, made in this process
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["errors"]["sigma_l2_rel"] < 1e-8   # uniform stress: ψ quadratic, exact for p = 2

@@ -19,8 +19,12 @@ import numpy as np
 
 from workbench.errors import SolverError
 from workbench.geometry.boundary import boundary_edges
-from workbench.geometry.domain import Arc, Domain
+from workbench.geometry.domain import Arc, Domain, polygon_area
 from workbench.run.sizes import within_mesh_time_limit
+
+#: meshes expected to have fewer triangles (about 0.25 s of gmsh) are made in this process:
+#: enforcing the meshing time limit in a child process costs about 10 ms of CPU per mesh
+IN_PROCESS_TRIANGLES = 20_000
 
 
 @dataclass
@@ -64,12 +68,23 @@ class GmshMesher:
     # -- context -----------------------------------------------------------------------------
     def __enter__(self) -> GmshMesher:
         # within a run's meshing time limit, gmsh meshes in a child process stopped at the
-        # limit; this process then opens a .geo file's CAD curves alone, for projection
-        self.mesh, self._cad = within_mesh_time_limit(self._mesh_apart, here=self._mesh_here)
+        # limit (unless the mesh is small); this process then opens a .geo file's CAD curves
+        # alone, for projection
+        self.mesh, self._cad = self._mesh_here() if self._small() else \
+            within_mesh_time_limit(self._mesh_apart, here=self._mesh_here)
         if self._gmsh is None and self._cad and self.domain.shape == "file":
             self._start()
             self._gmsh.open(str(self.domain.params["file"]))
         return self
+
+    def _small(self) -> bool:
+        """A shape without refine points whose mesh has fewer than IN_PROCESS_TRIANGLES
+        triangles (about 2.3 A / h²): its meshing time is bounded, and a child process
+        would cost more than it saves."""
+        if self.domain.shape == "file" or self.refine:
+            return False
+        area = abs(polygon_area(self.domain.outline(0)))
+        return 2.3 * area / self.h**2 < IN_PROCESS_TRIANGLES
 
     def _start(self) -> None:
         import gmsh
