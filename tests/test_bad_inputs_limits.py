@@ -5,6 +5,7 @@ refused by `stressgeo check` and `stressgeo run` alike, with one message and exi
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -179,3 +180,24 @@ def test_meshing_longer_than_mesh_time_limit_is_refused(tmp_path):
     assert cli("run", p)[0] == 0   # a small mesh, made in this process
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["errors"]["sigma_l2_rel"] < 1e-8   # uniform stress: ψ quadratic, exact for p = 2
+
+
+@pytest.mark.parametrize("backend", ["fd", pytest.param("mfem", marks=pytest.mark.requires(
+    "mfem", "gmsh"))])
+def test_a_residual_that_overflowed_is_a_solver_error(backend):
+    """Past validation (a Runner used directly), ψ ~ 1e300 overflows the residual's norms to
+    NaN; the backend must not call that converged (fd returned σ ~ 1e290 as a success)."""
+    from workbench.errors import SolverError
+    from workbench.run.runner import Runner
+
+    from .conftest import read_case
+
+    case = read_case("aniso-mms.toml")
+    case["loading"] = {"kind": "exact", "psi": "1e300*(x**2 + y**2)"}
+    case["solver"] = {"backend": backend, "h": 0.1, **({"order": 2} if backend == "mfem"
+                                                       else {})}
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = Runner(load_case(case), cache=False).run(write=False)
+    assert isinstance(res.error, SolverError) and "residual" in str(res.error)
+    assert res.error.exit_code == 1 and res.solution is None

@@ -207,7 +207,7 @@ class FiniteDifferenceBackend(Backend):
             raise SolverError(f"fd: the sparse LU factorisation failed ({exc})") from None
         x = lu.solve(b)
         residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
-        if not np.all(np.isfinite(x)) or residual > params.residual_tol:
+        if not np.all(np.isfinite(x)) or not residual <= params.residual_tol:
             raise SolverError(f"fd: the linear solve did not converge: relative residual "
                               f"{residual:.3g} exceeds residual_tol = {params.residual_tol:g}")
         psi = x[g.ext(I, J)]

@@ -307,7 +307,7 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     w[bub] = xB[:, :nb]
     psi[bub] = xB[:, nb:]
     residual = full_residual(disc, Mv, Av, Lv, fvec, bvec, g_b, w, psi)
-    if residual > params.residual_tol:
+    if not residual <= params.residual_tol:   # NaN (an overflow) fails too
         raise SolverError(f"mfem: the condensed solve left a relative residual {residual:.3g} "
                           f"in the full system, above residual_tol = {params.residual_tol:g}")
     info["condensed_unknowns"] = int(Kc.shape[0])
@@ -395,7 +395,7 @@ def _linear_solve(K, b: np.ndarray, params: MFEMParams) -> tuple[np.ndarray, flo
             raise SolverError(msg + "; set allow_ill_conditioned = true to accept it")
         info.setdefault("warnings", []).append(msg)
     residual = float(np.linalg.norm(K @ x - b) / max(np.linalg.norm(b), 1e-300))
-    if not np.all(np.isfinite(x)) or residual > params.residual_tol:
+    if not np.all(np.isfinite(x)) or not residual <= params.residual_tol:
         raise SolverError(f"mfem: the linear solve did not converge: relative residual "
                           f"{residual:.3g} exceeds residual_tol = {params.residual_tol:g} "
                           f"({params.linear_solver} solver, {K.shape[0]} unknowns)")
