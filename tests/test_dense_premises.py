@@ -17,8 +17,8 @@ from .conftest import read_case
 
 
 def _raw_numbers(p):
-    """Area fraction, z of the force-bearing grains, tensile and beyond-Coulomb fractions and
-    the worst Newton residual per grain, from the raw arrays."""
+    """Area fraction, z of the force-bearing grains, tensile, beyond-Coulomb and sliding (on
+    the cone's edge) fractions and the worst Newton residual per grain, from the raw arrays."""
     ij, f, n, r, c = p.contacts, p.forces, p.normals, p.radii, p.centers
     wall = ij[:, 1] < 0
     N = len(c)
@@ -41,6 +41,7 @@ def _raw_numbers(p):
             "z": float(deg[used].sum() / used.sum()),
             "tensile": float(np.mean(fn < -1e-12 * scale)),
             "beyond": float(np.mean(np.abs(ft) > p.mu * fn + 1e-9 * scale)),
+            "sliding": float(np.mean(np.abs(ft) > p.mu * fn - 1e-9 * scale)),
             "residual": float(max(np.abs(net[used]).max(), np.abs(tq[used]).max()) / scale)}
 
 
@@ -52,10 +53,26 @@ def test_dense_packing_is_inside_the_premises():
     assert 0.82 < raw["phi"] < 0.87
     assert raw["tensile"] == 0.0 and raw["beyond"] == 0.0
     assert raw["residual"] < 1e-8
-    # a vertex of the force polytope: z = 3 + (fully mobilised contacts)/N, well below the
-    # frictionless jamming value 4 of the geometric network
-    assert 3.0 <= raw["z"] < p.provenance["z_geometric"] and raw["z"] < 3.9
+    # each wall carries the resultant of the applied stress over its whole side (forces on
+    # the grains: σ·n_in times the side's length; the balancing correction of the discretised
+    # loads moves them by at most 1e-3 of the total, 48)
+    sxx, syy, sxy = 0.5, 1.0, 0.0
+    want = {0: (sxy * 16, syy * 16), 1: (-sxy * 16, -syy * 16), 2: (sxx * 16, sxy * 16),
+            3: (-sxx * 16, -sxy * 16)}
+    for k, f in want.items():
+        got = p.forces[p.contacts[:, 1] == -1 - k].sum(0)
+        np.testing.assert_allclose(got, f, atol=1e-3 * 48)
+    # thinned towards the fewest force-bearing contacts: near the isostatic z = 3 of rigid
+    # frictional disks, far below the frictionless jamming value 4 of the geometric network
+    assert 3.0 <= raw["z"] < 3.3 < p.provenance["z_geometric"]
     assert raw["z"] == pytest.approx(p.provenance["z_force_bearing"], rel=1e-12)
+    # the first vertex (no thinning) has z ≤ 3 + (sliding contacts)/N, about 3.7 at μ = 1:
+    # the thinning is what brings z down (same geometry, same load, still admissible)
+    v = make_dense(size=[16.0, 16.0], seed=2, stress=[0.5, 1.0, 0.0], mu=1.0, sparsify=0)
+    first = _raw_numbers(v)
+    assert first["tensile"] == 0.0 and first["beyond"] == 0.0 and first["residual"] < 1e-8
+    assert first["z"] > raw["z"] + 0.3
+    assert first["sliding"] > raw["sliding"]
 
 
 def _dense_case(seed: int, size: float, M: float, patch=None) -> dict:

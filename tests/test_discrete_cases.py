@@ -11,7 +11,8 @@ from .conftest import CASES, read_case
 
 @pytest.fixture(scope="module")
 def uniaxial():
-    res = run_case(load_case(read_case("discrete-uniaxial.toml")), write=False)
+    """The isostatic synthetic packing (outside the premises, kept for the window study)."""
+    res = run_case(load_case(read_case("discrete-windows-synthetic.toml")), write=False)
     assert res.ok, res.error
     return res.report()
 
@@ -65,16 +66,50 @@ def assert_three_baselines(c):
         assert s["sigma_l2_rel"] == pytest.approx(1 - c["sigma_l2_rel"] / b["sigma_l2_rel"])
 
 
-def test_point_load_case_runs_end_to_end():
-    res = run_case(load_case(read_case("discrete-point-load.toml")), write=False)
+def _small_dense(name: str, size, **packing) -> dict:
+    case = read_case(name)
+    case["packing"].update(size=size, **packing)
+    case["fabric"]["M"] = 100.0
+    case["discrete"].pop("M_sweep", None)
+    case.pop("output")
+    return case
+
+
+def test_uniaxial_case_on_the_dense_packing():
+    """discrete-uniaxial (dense packing, σ = [0.25, 1, 0] through the walls) at 20 × 20: the
+    grains carry exactly the applied stress (Love–Weber mean over the box), every force is
+    compressive and inside the Coulomb cone, z is near isostatic, and the comparison reports
+    skills against the three baselines."""
+    res = run_case(load_case(_small_dense("discrete-uniaxial.toml", [20.0, 20.0])), write=False)
     assert res.ok, res.error
     rep = res.report()
-    assert rep["discrete"]["residual"] < 1e-10 and rep["discrete"]["psi_mismatch"] < 1e-10
-    # the patch's force spread over the 100-wide layer: mean σ_yy = 10 / 100
-    assert rep["discrete"]["mean_stress"][1] == pytest.approx(0.1, rel=0.1)
+    d = rep["discrete"]
+    assert d["method"] == "from file" and d["residual"] < 1e-8 and d["psi_mismatch"] < 1e-8
+    assert d["tensile_fraction"] == 0.0 and d["coulomb_fraction"] == 0.0
+    # the walls carry the applied resultants exactly (tests/test_dense_premises.py); the mean
+    # stress differs by the self-equilibrated friction forces within each load window (their
+    # first moment is not prescribed) and by the network's area against the box's
+    np.testing.assert_allclose(d["mean_stress"], [0.25, 1.0, 0.0], atol=0.06)
+    assert 3.0 <= rep["network"]["z_mean"] < 3.4
+    assert_three_baselines(rep["comparison"])
+
+
+def test_point_load_case_runs_end_to_end():
+    """discrete-point-load (dense packing, confinement 0.5 and a patch force 10) on a 40-wide
+    layer: the patch's force spread over the layer adds 10 / 40 to the mean σ_yy."""
+    case = _small_dense("discrete-point-load.toml", [40.0, 16.0])
+    res = run_case(load_case(case), write=False)
+    assert res.ok, res.error
+    rep = res.report()
+    assert rep["discrete"]["residual"] < 1e-8 and rep["discrete"]["psi_mismatch"] < 1e-8
+    assert rep["discrete"]["tensile_fraction"] == 0.0
+    # σ_yy is fixed by the walls' normal resultants; σ_xx also by the self-equilibrated
+    # friction along the loaded top and bottom walls, which no window prescribes
+    sxx, syy, sxy = rep["discrete"]["mean_stress"]
+    assert syy == pytest.approx(0.5 + 10 / 40, abs=0.05) and abs(sxy) < 0.01
+    assert 0.3 < sxx < 0.6
     assert rep["comparison"]["sigma_l2_rel"] is not None
     assert_three_baselines(rep["comparison"])
-    assert "response" in rep["classification"]
 
 
 @pytest.mark.parametrize("edit, fragment", [
@@ -84,7 +119,7 @@ def test_point_load_case_runs_end_to_end():
     ({"discrete": {"boundary": "sideways"}}, "[discrete] boundary"),
 ])
 def test_discrete_case_errors(edit, fragment):
-    case = read_case("discrete-uniaxial.toml")
+    case = read_case("discrete-windows-synthetic.toml")
     for k, v in edit.items():
         if v is None:
             case.pop(k)

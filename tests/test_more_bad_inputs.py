@@ -48,7 +48,7 @@ def test_probe_that_does_not_fit_the_packing_layer():
 
 
 def test_comparison_needs_a_grain_scale_fabric():
-    case = read_case("discrete-uniaxial.toml")
+    case = read_case("discrete-windows-synthetic.toml")
     case["packing"]["size"] = [30.0, 30.0]
     case["fabric"] = {"estimator": "expression", "Fxx": 1.0, "Fyy": 1.0}
     case["domain"] = {"shape": "rectangle", "bounds": [5.0, 5.0, 25.0, 25.0]}

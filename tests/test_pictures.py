@@ -43,8 +43,7 @@ def picture_cases() -> dict[str, dict]:
     probe = read_case("point-load.toml")
     probe["solver"]["h"] = 0.1
     discrete = read_case("discrete-point-load.toml")
-    discrete["packing"]["size"] = [50.0, 30.0]
-    discrete["probe"].update(width=5.0, depths=[4.0, 6.0, 8.0, 10.0])
+    discrete["packing"].update(size=[30.0, 16.0], patch=[5.0, 3.0])
     discrete["fabric"]["M"] = 10.0
     discrete["solver"]["h"] = 1.0
     cases = {"demo": demo, "packing": packing, "probe": probe, "discrete": discrete}

@@ -17,7 +17,12 @@ Construction.
    f = a (-n + μτ) + b (-n - μτ), a, b ≥ 0, a vertex of that polytope is taken (linear
    program, HiGHS, random positive costs from ``seed``). At a vertex at most 3 N of the
    a, b are non-zero, so the contacts that carry force form a generalised isostatic network:
-   z = 3 + (fully mobilised contacts) / N. Contacts without force are dropped.
+   z ≤ 3 + (fully mobilised contacts) / N (about 3.7 at μ = 1; raising μ makes it larger,
+   more contacts end on the cone's edge).
+3. Thinning (the rigid, high-friction, low-pressure limit, where z → 3): ``sparsify`` rounds
+   of reweighted L1 on the normal forces, each a vertex on the previous force-bearing
+   contacts, so ever fewer contacts and fewer sliding ones carry the load (z about 3.2).
+   Contacts without force are dropped (a rigid contact without force is no contact).
 The packing carries these forces (like a DEM result), so [discrete] uses them ("from file").
 """
 
@@ -33,6 +38,10 @@ from workbench.grains.boundary_contacts import uniform_tractions, wall_boundary
 from workbench.grains.network import build_network
 from workbench.grains.packing import Packing, Wall
 
+#: thinning weights: ε of 1/(f_n + ε) as a fraction of the mean f_n, and the extra weight of
+#: a contact on the cone's edge (one force component: it adds 1 to z above 3, see below)
+EPS = 0.1
+SLIDE = 10.0
 WALLS = ("bottom", "top", "left", "right")
 
 
@@ -54,6 +63,9 @@ class DenseParams(Params):
     #: middle, balanced by the bottom wall, as the point-load probe of theory.md §6 loads a
     #: layer); none by default
     patch: list[float] | None = None
+    #: rounds of thinning the force state towards the fewest force-bearing contacts (the
+    #: rigid, high-friction, low-pressure limit: z → 3); 0 keeps the first vertex
+    sparsify: int = 20
 
 
 class _Sum:
@@ -148,15 +160,48 @@ def _geometric_packing(x, r, L, mu):
                    provenance={"file": "dense"})
 
 
+def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generator):
+    """Thin a vertex (a, b per contact, rows of ``y``) towards the fewest force-bearing
+    contacts: reweighted L1 on the normal forces (each round minimises Σ w_c f_n,c over the
+    contacts still carrying force, w_c = 1/(f_n,c + ε)), a standard heuristic for the
+    sparsest solution, with sliding contacts (on the cone's edge) weighted more. Every round
+    keeps a feasible vertex on a subset of the previous contacts, so balance, compression and
+    Coulomb hold throughout; stops when a round drops under 1 % of the contacts. At a vertex
+    2 C_inside + C_sliding ≤ 3 N, so fewer contacts and fewer sliding ones bring z towards
+    the isostatic 3 (docs/theory.md §9)."""
+    from scipy.optimize import linprog
+
+    fn = y.sum(1)
+    on = fn > 1e-9 * fn.max()
+    for _ in range(rounds):
+        cols = np.repeat(np.nonzero(on)[0] * 2, 2) + np.tile([0, 1], int(on.sum()))
+        sliding = (y[on] > 1e-9 * fn.max()).sum(1) == 1
+        w = (1.0 + SLIDE * sliding) / (fn[on] + EPS * fn[on].mean())
+        res = linprog(np.repeat(w, 2) * rng.uniform(0.9, 1.1, len(cols)), A_eq=A[:, cols],
+                      b_eq=rhs, bounds=(0, None), method="highs")
+        if res.status != 0:
+            break
+        y = np.zeros_like(y)
+        y.reshape(-1)[cols] = res.x
+        fn = y.sum(1)
+        now = fn > 1e-9 * fn.max()
+        done = now.sum() > 0.99 * on.sum()
+        on = now
+        if done:
+            break
+    return y
+
+
 def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
-                      seed: int):
-    """A vertex of {equilibrated forces in the Coulomb cone, walls loaded by windows}: the
-    (grain-grain, wall) contact masks that carry force and the forces on the first grain."""
+                      seed: int, sparsify: int = 0):
+    """A vertex of {equilibrated forces in the Coulomb cone, walls loaded by windows}, thinned
+    for ``sparsify`` rounds towards the fewest contacts: the (grain-grain, wall) contact masks
+    that carry force and the forces on the first grain."""
     from scipy.optimize import linprog
 
     net = build_network(packing)
     system = net.active.copy()
-    bnd = wall_boundary(net, system, tractions)
+    bnd = wall_boundary(net, system, tractions, whole_walls=True)
     c = packing.centers
     gl = -np.ones(net.N, np.int64)
     gl[system] = np.arange(int(system.sum()))
@@ -191,13 +236,14 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
     for d in range(2):
         rhs[3 * ns + 3 * np.arange(nw) + d] = np.bincount(win, bnd.load[:, d], nw)
     rhs[3 * ns + 3 * np.arange(nw) + 2] = np.bincount(win, _cross(lev, bnd.load), nw) / lb
-    cost = np.random.default_rng(seed).uniform(0.5, 1.5, A.shape[1])
-    res = linprog(cost, A_eq=A, b_eq=rhs, bounds=(0, None), method="highs")
+    rng = np.random.default_rng(seed)
+    res = linprog(rng.uniform(0.5, 1.5, A.shape[1]), A_eq=A, b_eq=rhs, bounds=(0, None),
+                  method="highs")
     if res.status != 0:
         raise PackingError(f"dense: no compressive force state within the Coulomb cone (μ = "
                            f"{mu}) carries this load on this packing ({res.message}); raise "
                            "mu or make the load less deviatoric")
-    y = res.x.reshape(-1, 2)
+    y = _fewest_contacts(A, rhs, res.x.reshape(-1, 2), sparsify, rng)
     tol = 1e-9 * float(y.max())
     big = (y > tol) & (y > 0)
     y = np.where(big, y, 0.0)
@@ -216,8 +262,10 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
     L = np.asarray(p.size, float)
     if L.shape != (2,) or np.any(L < 8):
         raise PackingError(f"dense: size must be [Lx, Ly] ≥ 8 diameters, got {p.size}")
-    if not (0.6 < p.phi < 0.95 and p.ratio >= 1 and p.mu > 0 and p.window >= 3):
-        raise PackingError("dense: need 0.6 < phi < 0.95, ratio ≥ 1, mu > 0, window ≥ 3")
+    if not (0.6 < p.phi < 0.95 and p.ratio >= 1 and p.mu > 0 and p.window >= 3
+            and p.sparsify >= 0):
+        raise PackingError("dense: need 0.6 < phi < 0.95, ratio ≥ 1, mu > 0, window ≥ 3, "
+                           "sparsify ≥ 0")
     rng = np.random.default_rng(p.seed)
     d2 = 0.5 * (1 + p.ratio ** 2) / (0.5 * (1 + p.ratio)) ** 2     # <d²> at <d> = 1
     n = int(round(p.phi * L.prod() / (np.pi / 4 * d2)))
@@ -228,7 +276,8 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
     if p.patch is not None and (len(p.patch) != 2 or not (p.patch[0] > 0 < p.patch[1])):
         raise PackingError(f"dense: patch must be [force, width] > 0, got {p.patch}")
     tr = wall_tractions(p.stress, L, p.patch)
-    net, bnd, act, wact, fg, fw, mob = admissible_forces(geo, tr, p.mu, p.window, p.seed)
+    net, bnd, act, wact, fg, fw, mob = admissible_forces(geo, tr, p.mu, p.window, p.seed,
+                                                         p.sparsify)
     ij = np.concatenate([net.pairs[act], np.stack([bnd.grain[wact], bnd.partner[wact]], 1)])
     pts = np.concatenate([net.contact_points[act], bnd.point[wact]])
     nrm = np.concatenate([net.normals[act], bnd.normal[wact]])

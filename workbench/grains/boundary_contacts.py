@@ -220,9 +220,12 @@ def domain_boundary(net: ContactNetwork, system: np.ndarray, domain: Domain,
                             length=trib, force=np.zeros_like(F), chain=chain_of, position=pos)
 
 
-def wall_boundary(net: ContactNetwork, system: np.ndarray, tractions: dict[str, TractionFn]):
+def wall_boundary(net: ContactNetwork, system: np.ndarray, tractions: dict[str, TractionFn],
+                  whole_walls: bool = False):
     """Boundary contacts at walls (no domain): each wall is a straight piece spanning its
-    contacts (half a spacing beyond the end ones), named by the wall."""
+    contacts (half a spacing beyond the end ones), named by the wall; with ``whole_walls``,
+    the wall's full side of the packing's box, so the walls carry the traction's exact
+    resultant (a box of four walls then holds exactly the applied stress)."""
     if len(net.wall_pairs) == 0:
         raise LoadingError("the packing has no walls, so without a domain there is no boundary "
                            "to load; give a domain inside the packing")
@@ -245,6 +248,12 @@ def wall_boundary(net: ContactNetwork, system: np.ndarray, tractions: dict[str, 
         if sel.sum() == 1:
             gap = float(np.mean(np.hypot(*net.branch.T))) if net.N_C else 1.0
         a, b = lo - 0.5 * gap, hi + 0.5 * gap
+        if whole_walls and net.packing.box is not None:
+            x0, y0, x1, y1 = net.packing.box
+            corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) - p0
+            on = np.abs(corners @ nin) < 1e-9 * max(x1 - x0, y1 - y0)
+            if on.sum() == 2:
+                a, b = np.sort(corners[on] @ tau)
         seg = Segment(tuple(p0 + a * tau), tuple(p0 + b * tau), wall.name)
         Fb, tb, nf, nm, sc = _tributary_loads((seg,), s - a, False, tractions,
                                               ends=(0.0, b - a))
