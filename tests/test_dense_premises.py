@@ -9,9 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stressgeo_plugins.fabric.loop import resolve_width
 from stressgeo_plugins.sources.dense import make_dense
 
 from workbench import load_case, run_case
+from workbench.geometry.domain import rectangle
+from workbench.grains import forces as fm
+from workbench.grains.coarse_grain import make_kernel
+from workbench.grains.comparison import compare_stress
+from workbench.grains.network import build_network
 
 from .conftest import read_case
 
@@ -121,3 +127,27 @@ def test_skill_against_isotropic_elasticity_over_seeds():
     out = skill_over_seeds([0, 1, 2, 3, 4], 32.0, 300.0)
     assert all(r["holds"] for r in out["rows"])
     assert out["isotropic_sem"] < 0.1
+
+
+def test_fair_comparison_on_the_dense_walled_packing():
+    """A dense packing (homogeneous) loaded uniformly through its walls, against the applied
+    stress (the continuum answer for any constant fabric), with the grains' own forces. The
+    fair treatment removes most of the truncation's excess next to the walls, but not all:
+    measured band errors 0.31, 0.19, 0.16 (untreated 0.83, 0.27, 0.17) at M = 100, and the
+    coarse-grained grain mean is [0.39, 0.90] of the applied [0.5, 1.0] -- a wall-band deficit
+    of the walled packing that the 20 % criterion (met by the synthetic packing,
+    tests/test_comparison.py) does not pass here."""
+    p = make_dense(size=[24.0, 24.0], seed=3, stress=[0.5, 1.0, 0.0], mu=1.0)
+    net = build_network(p)
+    w, _ = resolve_width(net, 100.0, None)
+    sol = fm.forces_from_file(net, mu=p.mu)
+    applied = np.array([0.5, 1.0, 0.0])
+    c = compare_stress(sol, make_kernel("gaussian", w), lambda q: np.tile(applied, (len(q), 1)),
+                       rectangle([0.0, 0.0, 24.0, 24.0]), samples=30)
+    bands = [b["sigma_l2_rel"] for b in c["by_distance_from_boundary"]]
+    raw = [b["sigma_l2_rel"] for b in c["untreated"]["by_distance_from_boundary"]]
+    print("dense fair bands", np.round(bands, 3), "untreated", np.round(raw, 3),
+          "grain mean", np.round(c["mean_discrete"], 3))
+    assert len(bands) >= 3
+    assert bands[0] < 0.5 * raw[0] and bands[0] / bands[-1] < 0.5 * raw[0] / raw[-1]
+    assert bands[-1] == pytest.approx(raw[-1], rel=0.1)    # the interior is untouched
