@@ -68,6 +68,11 @@ def test_dense_packing_is_inside_the_premises():
     for k, f in want.items():
         got = p.forces[p.contacts[:, 1] == -1 - k].sum(0)
         np.testing.assert_allclose(got, f, atol=1e-3 * 48)
+    # and their first moments too, so the box holds the applied stress: σ = -(1/A) Σ r ⊗ f
+    # over the wall contacts (force balance of every grain moves the sum to the walls)
+    wall = p.contacts[:, 1] < 0
+    S = -np.einsum("ka,kb->ab", p.contact_points[wall], p.forces[wall]) / 16 ** 2
+    np.testing.assert_allclose(S, [[sxx, sxy], [sxy, syy]], atol=5e-3)
     # thinned towards the fewest force-bearing contacts: near the isostatic z = 3 of rigid
     # frictional disks, far below the frictionless jamming value 4 of the geometric network
     assert 3.0 <= raw["z"] < 3.3 < p.provenance["z_geometric"]
@@ -129,14 +134,12 @@ def test_skill_against_isotropic_elasticity_over_seeds():
     assert out["isotropic_sem"] < 0.1
 
 
-def test_fair_comparison_on_the_dense_walled_packing():
-    """A dense packing (homogeneous) loaded uniformly through its walls, against the applied
-    stress (the continuum answer for any constant fabric), with the grains' own forces. The
-    fair treatment removes most of the truncation's excess next to the walls, but not all:
-    measured band errors 0.31, 0.19, 0.16 (untreated 0.83, 0.27, 0.17) at M = 100, and the
-    coarse-grained grain mean is [0.39, 0.90] of the applied [0.5, 1.0] -- a wall-band deficit
-    of the walled packing that the 20 % criterion (met by the synthetic packing,
-    tests/test_comparison.py) does not pass here."""
+def test_fair_comparison_on_the_dense_packing_has_no_boundary_band_excess():
+    """A dense packing (homogeneous) loaded uniformly through its walls, with the grains' own
+    forces, against the applied stress (the continuum answer for any constant fabric).
+    Treated alike, the band next to the walls is no worse than the interior (within 20 %);
+    untreated, the truncation alone makes it much worse; the renormalised grain mean is the
+    applied stress."""
     p = make_dense(size=[24.0, 24.0], seed=3, stress=[0.5, 1.0, 0.0], mu=1.0)
     net = build_network(p)
     w, _ = resolve_width(net, 100.0, None)
@@ -148,6 +151,7 @@ def test_fair_comparison_on_the_dense_walled_packing():
     raw = [b["sigma_l2_rel"] for b in c["untreated"]["by_distance_from_boundary"]]
     print("dense fair bands", np.round(bands, 3), "untreated", np.round(raw, 3),
           "grain mean", np.round(c["mean_discrete"], 3))
-    assert len(bands) >= 3
-    assert bands[0] < 0.5 * raw[0] and bands[0] / bands[-1] < 0.5 * raw[0] / raw[-1]
-    assert bands[-1] == pytest.approx(raw[-1], rel=0.1)    # the interior is untouched
+    assert len(bands) >= 3 and c["by_distance_from_boundary"][0]["from_widths"] == 0.0
+    assert bands[0] <= 1.2 * bands[-1]
+    assert raw[0] > 1.5 * raw[-1]
+    np.testing.assert_allclose(c["mean_discrete"], applied, atol=0.02)

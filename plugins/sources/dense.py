@@ -215,6 +215,7 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
     lev = rb - np.stack([np.bincount(win, rb[:, d], nw) / cnt for d in range(2)], 1)[win]
     nn = net.normals
     nb = bnd.normal / np.hypot(*bnd.normal.T)[:, None]
+    tw = np.stack([-nb[:, 1], nb[:, 0]], 1)                         # along the wall
     ai, aj = net.contact_points - c[i], net.contact_points - c[j]
     rows, cols, vals = [], [], []
     gi, gj, gb, wr = gl[i], gl[j], gl[bnd.grain], 3 * ns + 3 * win
@@ -230,12 +231,20 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
         cols += [colb] * 6
         vals += [eb[:, 0], eb[:, 1], _cross(bnd.arm, eb) / lb, eb[:, 0], eb[:, 1],
                  _cross(lev, eb) / lb]
+        # the first moment of the tangential forces along the window, Σ (s - s̄) f_t: free
+        # under resultant and moment alone, it shifts the box's mean stress (σ = (1/A) Σ r⊗f
+        # over the walls) by self-equilibrated wall friction; prescribed like the others
+        rows.append(3 * ns + 3 * nw + win)
+        cols.append(colb)
+        vals.append(np.einsum("kd,kd->k", lev, tw) * np.einsum("kd,kd->k", eb, tw) / lb)
     A = sps.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(3 * ns + 3 * nw, 2 * m + 2 * K))
+                       shape=(3 * ns + 4 * nw, 2 * m + 2 * K))
     rhs = np.zeros(A.shape[0])
     for d in range(2):
         rhs[3 * ns + 3 * np.arange(nw) + d] = np.bincount(win, bnd.load[:, d], nw)
     rhs[3 * ns + 3 * np.arange(nw) + 2] = np.bincount(win, _cross(lev, bnd.load), nw) / lb
+    rhs[3 * ns + 3 * nw:] = np.bincount(win, np.einsum("kd,kd->k", lev, tw)
+                                        * np.einsum("kd,kd->k", bnd.load, tw), nw) / lb
     rng = np.random.default_rng(seed)
     res = linprog(rng.uniform(0.5, 1.5, A.shape[1]), A_eq=A, b_eq=rhs, bounds=(0, None),
                   method="highs")
