@@ -86,10 +86,9 @@ def test_uniaxial_case_on_the_dense_packing():
     d = rep["discrete"]
     assert d["method"] == "from file" and d["residual"] < 1e-8 and d["psi_mismatch"] < 1e-8
     assert d["tensile_fraction"] == 0.0 and d["coulomb_fraction"] == 0.0
-    # the walls carry the applied resultants exactly (tests/test_dense_premises.py); the mean
-    # stress differs by the self-equilibrated friction forces within each load window (their
-    # first moment is not prescribed) and by the network's area against the box's
-    np.testing.assert_allclose(d["mean_stress"], [0.25, 1.0, 0.0], atol=0.06)
+    # the box holds exactly the applied stress (tests/test_dense_premises.py); the reported
+    # mean divides by the network's area, a few % smaller than the box's
+    np.testing.assert_allclose(d["mean_stress"], [0.25, 1.0, 0.0], atol=0.05)
     assert 3.0 <= rep["network"]["z_mean"] < 3.4
     assert_three_baselines(rep["comparison"])
 
@@ -103,11 +102,9 @@ def test_point_load_case_runs_end_to_end():
     rep = res.report()
     assert rep["discrete"]["residual"] < 1e-8 and rep["discrete"]["psi_mismatch"] < 1e-8
     assert rep["discrete"]["tensile_fraction"] == 0.0
-    # σ_yy is fixed by the walls' normal resultants; σ_xx also by the self-equilibrated
-    # friction along the loaded top and bottom walls, which no window prescribes
-    sxx, syy, sxy = rep["discrete"]["mean_stress"]
-    assert syy == pytest.approx(0.5 + 10 / 40, abs=0.05) and abs(sxy) < 0.01
-    assert 0.3 < sxx < 0.6
+    # (the reported mean divides by the network's area, a few % smaller than the box's)
+    np.testing.assert_allclose(rep["discrete"]["mean_stress"], [0.5, 0.5 + 10 / 40, 0.0],
+                               atol=0.05)
     assert rep["comparison"]["sigma_l2_rel"] is not None
     assert_three_baselines(rep["comparison"])
 
