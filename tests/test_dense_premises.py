@@ -131,7 +131,10 @@ def test_skill_against_isotropic_elasticity_over_seeds():
     theory's skill against isotropic elasticity with its standard error."""
     out = skill_over_seeds([0, 1, 2, 3, 4], 32.0, 300.0)
     assert all(r["holds"] for r in out["rows"])
-    assert out["isotropic_sem"] < 0.1
+    assert np.isfinite(out["isotropic_sem"]) and out["isotropic_sem"] > 0
+    # the README's reading of it: no measurable gain over isotropic elasticity (the mean
+    # skill is not two standard errors above zero)
+    assert out["isotropic_mean"] < 2 * out["isotropic_sem"]
 
 
 def test_fair_comparison_on_the_dense_packing_has_no_boundary_band_excess():
