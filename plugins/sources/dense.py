@@ -12,7 +12,9 @@ Construction.
    as rigid, contact points in the middle of the overlap, normals along the branch).
 2. Forces (a rigid frictional packing's static state): the case's stress is applied through
    the walls as load windows (each run of ``window`` wall contacts carries the resultant
-   force and moment of the traction σ·n on its stretch; theory.md §9), and among the
+   force and moment of the traction σ·n on its stretch, theory.md §9, and the first moment
+   of its tangential part, so the box holds exactly the applied stress; the walls span the
+   box's whole sides), and among the
    contact forces that balance every grain (eq. Newton) with every force in the Coulomb cone
    f = a (-n + μτ) + b (-n - μτ), a, b ≥ 0, a vertex of that polytope is taken (linear
    program, HiGHS, random positive costs from ``seed``). At a vertex at most 3 N of the
