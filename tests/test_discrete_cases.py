@@ -150,3 +150,19 @@ def test_dem_packing_with_its_own_forces_against_the_continuum():
     assert_three_baselines(c)
     assert rep["coulomb"]["mohr_coulomb"]["area_fraction"] == 0.0
     assert rep["network"]["euler_ok"]
+
+
+def test_packing_loads_from_the_on_disk_stage_cache():
+    """A case loaded by its packing's forces runs again from the on-disk stage cache (the
+    boundary data then meets equal, not identical, domain pieces) with the same answer."""
+    from workbench.run.cache import stage_cache
+
+    case = _small_dense("discrete-uniaxial.toml", [16.0, 16.0], seed=4)
+    case["fabric"]["M"] = 60.0
+    first = run_case(load_case(case), write=False)
+    assert first.ok, first.error
+    stage_cache.clear(disk=False)           # what a new process sees: the disk only
+    again = run_case(load_case(case), write=False)
+    assert again.ok, again.error
+    a, b = first.report()["comparison"], again.report()["comparison"]
+    assert b["sigma_l2_rel"] == pytest.approx(a["sigma_l2_rel"], rel=1e-12)

@@ -28,8 +28,7 @@ EXPECTED = {
     "demo": {"fabric", "psi", "stress", "verdict"},
     "packing": {"network", "fabric", "verdict"},
     "probe": {"fabric", "psi", "stress", "verdict", "probe"},
-    "discrete": {"network", "fabric", "psi", "stress", "verdict", "probe", "comparison",
-                 "bands"},
+    "discrete": {"network", "fabric", "psi", "stress", "verdict", "comparison", "bands"},
 }
 
 

@@ -88,13 +88,15 @@ class CoarseGrainedTraction:
 
 
 class _PartTraction:
-    """The traction of a part made of several pieces: dispatch on the piece."""
+    """The traction of a part made of several pieces: dispatch on the piece (by value, the
+    pieces being frozen dataclasses: a cached copy of the data meets equal, not identical,
+    pieces of the case's domain)."""
 
-    def __init__(self, by_piece: dict[int, CoarseGrainedTraction]):
+    def __init__(self, by_piece: dict[Piece, CoarseGrainedTraction]):
         self.by_piece = by_piece
 
     def __call__(self, points, piece, u):
-        return self.by_piece[id(piece)](points, piece, u)
+        return self.by_piece[piece](points, piece, u)
 
 
 def packing_boundary_data(packing: Packing, domain: Domain, width: float,
@@ -109,11 +111,11 @@ def packing_boundary_data(packing: Packing, domain: Domain, width: float,
                            "touches a grain inside it: there is no boundary load")
     k_of, u_of, _ = domain.locate(pts)
     pieces = domain.pieces
-    by_part: dict[str, dict[int, CoarseGrainedTraction]] = {}
+    by_part: dict[str, dict[Piece, CoarseGrainedTraction]] = {}
     for k, piece in enumerate(pieces):
         sel = k_of == k
         t = CoarseGrainedTraction(piece, u_of[sel] * piece.length, -forces[sel], width)
-        by_part.setdefault(piece.part, {})[id(piece)] = t
+        by_part.setdefault(piece.part, {})[piece] = t
     tractions = {part: _PartTraction(d) for part, d in by_part.items()}
     raw = TractionBoundaryData(domain, tractions, tol=np.inf)
     F = raw.net_force
