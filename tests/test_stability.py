@@ -62,15 +62,18 @@ def test_condition_check_is_an_error_unless_allowed():
     assert ok.solution.info["condition_estimate"] > 10.0
 
 
-def test_condition_estimate_against_the_dense_condition_number():
+@pytest.mark.parametrize("kind", ["dense", "superlu"])
+def test_condition_estimate_against_the_dense_condition_number(kind):
     import scipy.sparse as sps
-    import scipy.sparse.linalg as spla
-    from stressgeo_plugins.backends.mfem_backend import condition_estimate
+    from stressgeo_plugins.backends.mfem_linalg import DenseFactor, SparseFactor
 
     rng = np.random.default_rng(0)
     n = 300
     K = (sps.random(n, n, density=0.02, random_state=rng)
          + sps.diags(np.logspace(0, 6, n))).tocsc()
-    est = condition_estimate(K, spla.splu(K))
+    lu = DenseFactor(K) if kind == "dense" else SparseFactor(K)
+    b = rng.standard_normal(n)
+    assert np.linalg.norm(K @ lu.solve(b) - b) <= 1e-12 * np.linalg.norm(b)
+    est = lu.condition()
     exact = np.linalg.cond(K.toarray(), 1)
     assert exact / 3 <= est <= exact * (1 + 1e-12)  # Hager–Higham: a lower bound, usually tight

@@ -33,6 +33,8 @@ from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
 from workbench.errors import FabricError, SolverError
 
+from .mfem_linalg import linear_solve
+
 Point = list[float]
 
 
@@ -143,12 +145,11 @@ def _chunks(n: int, size: int):
 def assemble(disc, problem: Problem, chunk: int = 2048):
     """Element matrices (ne, nd, nd; row = test function) M (w q), A = K + C ((F∇ψ)·∇q +
     ((∇·F)·∇ψ) q), L (∇w·∇v), and the global load vectors ∫ f v and ∮ (n·F·∇ψ_b) q, all
-    by batched element kernels (docs/theory.md §4)."""
-    from .mfem_fe import LOCAL_EDGES, REF_VERTICES, segment_rule, triangle_rule
-
+    by batched element kernels (docs/theory.md §4). Straight elements on which F is
+    constant take M, L and A from the order's reference matrices (exact: the Jacobian is
+    constant there); the others are integrated at the quadrature points."""
     p = disc.order
-    R, wq = triangle_rule(2 * p + 2)
-    B, dB, _ = disc.basis.eval(R)
+    R, wq, B, dB, _ = disc.basis.at_rule(2 * p + 2)
     nd = disc.basis.ndof
     Mv = np.empty((disc.ne, nd, nd))
     Av = np.empty_like(Mv)
@@ -160,9 +161,6 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
         g = disc.geometry(e, B, dB, shared=True)
         W = np.abs(g.det) * wq                                      # (m, r)
         m, nr = W.shape
-        # physical gradients ∇φ_k = J^{-T} ∇̂φ_k, (m, r, k, d)
-        G = dB[None, :, :, 0, None] * g.Jinv[:, :, None, 0, :] \
-            + dB[None, :, :, 1, None] * g.Jinv[:, :, None, 1, :]
         fab = problem.fabric.evaluate(g.x.reshape(-1, 2))           # all quadrature points
         F = fab.F.reshape(m, nr, 2, 2)
         div = fab.div.reshape(m, nr, 2)
@@ -170,24 +168,75 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
         k = int(np.argmin(lmin))
         if lmin[k] < min_eig:
             min_eig, where_min = float(lmin[k]), g.x.reshape(-1, 2)[k]
-        # element matrices as batched matmuls over (quadrature point, component)
-        BW = (W[:, :, None] * B[None]).transpose(0, 2, 1)           # (m, k, r)
-        GW = (W[:, :, None, None] * G).transpose(0, 2, 1, 3).reshape(m, nd, 2 * nr)
-        FG = np.matmul(G, np.swapaxes(F, -1, -2))                   # F ∇φ_l, (m, r, l, i)
-        DG = np.matmul(G, div[..., None])[..., 0]                   # (∇·F)·∇φ_l
-        Gt = G.transpose(0, 1, 3, 2).reshape(m, 2 * nr, nd)
-        Mv[e] = BW @ B
-        Av[e] = GW @ FG.transpose(0, 1, 3, 2).reshape(m, 2 * nr, nd) + BW @ DG
-        Lv[e] = GW @ Gt
+        ref = ~disc.curved_elem[e] & np.all(F == F[:, :1], axis=(1, 2, 3)) \
+            & np.all(div == 0.0, axis=(1, 2))
+        if ref.any():
+            Mv[e[ref]], Av[e[ref]], Lv[e[ref]] = _reference_kernels(
+                disc.basis, 2 * p + 2, g.Jinv[ref, 0], np.abs(g.det[ref, 0]), F[ref, 0])
+        q = np.nonzero(~ref)[0]
+        if len(q):
+            Mv[e[q]], Av[e[q]], Lv[e[q]] = _quadrature_kernels(
+                B, dB, W[q], g.Jinv[q], F[q], div[q])
         if problem.rhs is not None:
             x = g.x.reshape(-1, 2)
             f = problem.rhs(x[:, 0], x[:, 1]).reshape(len(e), len(wq))
-            np.add.at(fvec, disc.dofs[e], (W * f) @ B)
+            fvec += np.bincount(disc.dofs[e].ravel(), ((W * f) @ B).ravel(),
+                                minlength=disc.ndofs)
     if min_eig <= 0:
         raise FabricError(f"mfem: the fabric is not positive definite at ({where_min[0]:.4g}, "
                           f"{where_min[1]:.4g}) (smallest eigenvalue {min_eig:.4g})")
-    # boundary term ∮ (n·F·∇ψ_b) q on the curved boundary edges (docs/theory.md §4, §5)
-    t, wt = segment_rule(2 * p + 2)
+    return Mv, Av, Lv, fvec, boundary_load(disc, problem), min_eig
+
+
+def _reference_kernels(basis, rule: int, Jinv: np.ndarray, det: np.ndarray, F: np.ndarray):
+    """M, A, L of affine elements with constant F: |det J| times the reference mass matrix,
+    and the reference stiffness matrices ∫ ∂̂_a φ_k ∂̂_b φ_l weighted by the entries of
+    J⁻¹ F J⁻ᵀ (resp. J⁻¹ J⁻ᵀ) — one small matrix product for all elements."""
+    Mref, Kref = reference_matrices(basis, rule)                    # (nd, nd), (4, nd²)
+    nd = basis.ndof
+    CA = np.matmul(np.matmul(Jinv, F), np.swapaxes(Jinv, -1, -2)) * det[:, None, None]
+    CL = np.matmul(Jinv, np.swapaxes(Jinv, -1, -2)) * det[:, None, None]
+    A = (CA.reshape(-1, 4) @ Kref).reshape(-1, nd, nd)
+    L = (CL.reshape(-1, 4) @ Kref).reshape(-1, nd, nd)
+    return det[:, None, None] * Mref, A, L
+
+
+def reference_matrices(basis, rule: int) -> tuple[np.ndarray, np.ndarray]:
+    """The order's reference mass matrix and the four ∫ ∂̂_a φ_k ∂̂_b φ_l (a, b = ξ, η) as
+    rows of (4, nd²), computed once per order and rule."""
+    key = ("reference", rule)
+    if key not in basis._tables:
+        _, w, B, dB, _ = basis.at_rule(rule)
+        Mref = (B.T * w) @ B
+        K = np.einsum("r,rka,rlb->abkl", w, dB, dB).reshape(4, -1)
+        for arr in (Mref, K):
+            arr.flags.writeable = False
+        basis._tables[key] = (Mref, K)
+    return basis._tables[key]
+
+
+def _quadrature_kernels(B, dB, W, Jinv, F, div):
+    """M, A, L by quadrature at every point (curved elements or F varying), as batched
+    matmuls over (quadrature point, component)."""
+    m, nr = W.shape
+    nd = B.shape[1]
+    # physical gradients ∇φ_k = J^{-T} ∇̂φ_k, (m, r, k, d)
+    G = dB[None, :, :, 0, None] * Jinv[:, :, None, 0, :] \
+        + dB[None, :, :, 1, None] * Jinv[:, :, None, 1, :]
+    BW = (W[:, :, None] * B[None]).transpose(0, 2, 1)               # (m, k, r)
+    GW = (W[:, :, None, None] * G).transpose(0, 2, 1, 3).reshape(m, nd, 2 * nr)
+    FG = np.matmul(G, np.swapaxes(F, -1, -2))                       # F ∇φ_l, (m, r, l, i)
+    DG = np.matmul(G, div[..., None])[..., 0]                       # (∇·F)·∇φ_l
+    Gt = G.transpose(0, 1, 3, 2).reshape(m, 2 * nr, nd)
+    return (BW @ B, GW @ FG.transpose(0, 1, 3, 2).reshape(m, 2 * nr, nd) + BW @ DG,
+            GW @ Gt)
+
+
+def boundary_load(disc, problem: Problem) -> np.ndarray:
+    """∮ (n·F·∇ψ_b) q on the (curved) boundary edges (docs/theory.md §4, §5)."""
+    from .mfem_fe import LOCAL_EDGES, REF_VERTICES, segment_rule
+
+    t, wt = segment_rule(2 * disc.order + 2)
     bvec = np.zeros(disc.ndofs)
     for le, (i, j) in enumerate(LOCAL_EDGES):
         sel = np.nonzero(disc.edge_local == le)[0]
@@ -195,8 +244,7 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
             continue
         e = disc.edge_elem[sel]
         dv = REF_VERTICES[j] - REF_VERTICES[i]
-        Rs = REF_VERTICES[i] + t[:, None] * dv
-        Bs, dBs, _ = disc.basis.eval(Rs)
+        Bs, dBs = _edge_tables(disc.basis, le, t)
         Xe = disc.X[e]
         x = np.matmul(Bs[None], Xe)
         T = np.matmul((dBs @ dv)[None], Xe)                         # dx/dt along the edge
@@ -206,8 +254,21 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
         _, grad_b = problem.boundary.evaluate(xb)
         F = problem.fabric.evaluate(x.reshape(-1, 2)).F
         flux = np.einsum("ni,nij,nj->n", n.reshape(-1, 2), F, grad_b).reshape(len(e), len(t))
-        np.add.at(bvec, disc.dofs[e], np.einsum("er,rk->ek", flux * ds * wt, Bs))
-    return Mv, Av, Lv, fvec, bvec, min_eig
+        bvec += np.bincount(disc.dofs[e].ravel(), ((flux * ds * wt) @ Bs).ravel(),
+                            minlength=disc.ndofs)
+    return bvec
+
+
+def _edge_tables(basis, le: int, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Basis values and gradients at the Gauss points t of local edge le (once per order)."""
+    from .mfem_fe import LOCAL_EDGES, REF_VERTICES
+
+    key = ("edge", le, len(t))
+    if key not in basis._tables:
+        i, j = LOCAL_EDGES[le]
+        Bs, dBs, _ = basis.eval(REF_VERTICES[i] + t[:, None] * (REF_VERTICES[j] - REF_VERTICES[i]))
+        basis._tables[key] = (Bs, dBs)
+    return basis._tables[key]
 
 
 def global_matrix(disc, Ke: np.ndarray):
@@ -244,90 +305,110 @@ def solve_system(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
 def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     """The same system with the element-interior (bubble) unknowns (w_b, ψ_b) eliminated
     element by element first (static condensation): bubble rows and columns couple only
-    within their element, so each element's 2n_b × 2n_b block is inverted in one batched
-    numpy solve, the Schur complements are summed into a system on the edge/vertex dofs
-    (about half the unknowns at p = 6), and the bubbles are recovered afterwards. The
-    residual reported is that of the full, uncondensed system."""
+    within their element, so they are eliminated by batched numpy solves, the Schur
+    complements are summed into a system on the edge/vertex dofs (about half the unknowns
+    at p = 6), and the bubbles are recovered afterwards. The residual reported is that of
+    the full, uncondensed system.
+
+    Per element, with s = skeleton and b = bubble dofs, the rows v_b (L_bs w_s + L_bb w_b =
+    -f_b) give w_b = W_c + W_w w_s, then the rows q_b (M_b· w + A_b· ψ = b_b) give
+    ψ_b = P_c + P_w w_s + P_ψ ψ_s: only L_bb and A_bb are inverted (the block [[M_bb, A_bb],
+    [L_bb, 0]] is invertible exactly when they are), and the condensed v-rows keep no
+    ψ-columns."""
     import scipy.sparse as sps
 
     basis = disc.basis
-    Ib, Is = basis.interior, basis.skeleton
-    nb, ns = len(Ib), len(Is)
-    ne = disc.ne
-
-    def blocks(e, rows, cols):
-        """Local (q, v) × (w, ψ) block of the mixed system for local dof sets."""
-        M, A, L = (K[e][:, rows][:, :, cols] for K in (Mv, Av, Lv))
-        return np.block([[M, A], [L, np.zeros_like(L)]])
-
+    Is, Ib = basis.skeleton, basis.interior
+    ns, nb = len(Is), len(Ib)
     bub = disc.dofs[:, Ib]                                            # (ne, nb) global
-    X = np.empty((ne, 2 * nb, 2 * ns + 1))
-    S = np.empty((ne, 2 * ns, 2 * ns))
-    corr = np.empty((ne, 2 * ns))
+    sk_dofs = disc.dofs[:, Is]
+    psi_known = np.zeros(disc.ndofs)
+    psi_known[disc.boundary] = g_b
+    loc = np.concatenate([Is, Ib])
+    ne = disc.ne
+    Ww = np.empty((ne, nb, ns))
+    Wc = np.empty((ne, nb))
+    Pw, Pp = np.empty_like(Ww), np.empty_like(Ww)
+    Pc = np.empty_like(Wc)
+    Sqw, Sqp, Svw = (np.empty((ne, ns, ns)) for _ in range(3))
+    rq, rv = np.empty((ne, ns)), np.empty((ne, ns))
     for e in _chunks(ne, params.chunk):  # bounded memory at high p on large meshes
-        bB = np.concatenate([bvec[bub[e]], -fvec[bub[e]]], axis=1)   # (m, 2nb)
-        KSB = blocks(e, Is, Ib)
-        X[e] = np.linalg.solve(blocks(e, Ib, Ib),
-                               np.concatenate([blocks(e, Ib, Is), bB[:, :, None]], axis=2))
-        S[e] = blocks(e, Is, Is) - KSB @ X[e, :, :2 * ns]
-        corr[e] = -(KSB @ X[e, :, 2 * ns:])[:, :, 0]
-
+        M, A, L = (K[e][:, loc[:, None], loc] for K in (Mv, Av, Lv))  # skeleton dofs first
+        Mss, Msb, Mbs, Mbb = M[:, :ns, :ns], M[:, :ns, ns:], M[:, ns:, :ns], M[:, ns:, ns:]
+        Ass, Asb, Abs, Abb = A[:, :ns, :ns], A[:, :ns, ns:], A[:, ns:, :ns], A[:, ns:, ns:]
+        Lss, Lsb, Lbs, Lbb = L[:, :ns, :ns], L[:, :ns, ns:], L[:, ns:, :ns], L[:, ns:, ns:]
+        Y = np.linalg.solve(Lbb, np.concatenate([-fvec[bub[e]][:, :, None], -Lbs], axis=2))
+        Wc[e], Ww[e] = Y[:, :, 0], Y[:, :, 1:]
+        rhs = np.concatenate([(bvec[bub[e]] - (Mbb @ Wc[e][:, :, None])[:, :, 0])[:, :, None],
+                              -(Mbs + Mbb @ Ww[e]), -Abs], axis=2)
+        Z = np.linalg.solve(Abb, rhs)
+        Pc[e], Pw[e], Pp[e] = Z[:, :, 0], Z[:, :, 1:ns + 1], Z[:, :, ns + 1:]
+        Sqw[e] = Mss + Msb @ Ww[e] + Asb @ Pw[e]
+        Sqp[e] = Ass + Asb @ Pp[e]
+        Svw[e] = Lss + Lsb @ Ww[e]
+        # the bubbles' loads, and the lifting of the boundary values ψ = g on ψ-columns
+        rq[e] = -(Msb @ Wc[e][:, :, None] + Asb @ Pc[e][:, :, None]
+                  + Sqp[e] @ psi_known[sk_dofs[e]][:, :, None])[:, :, 0]
+        rv[e] = -(Lsb @ Wc[e][:, :, None])[:, :, 0]
+    # skeleton unknowns interleaved per node (w_i, ψ_i), which keeps the LU fill of the
+    # saddle-point matrix low; boundary ψ (known) and the v-rows of boundary nodes dropped
     N = disc.ndofs
     is_skel = np.ones(N, dtype=bool)
     is_skel[bub.ravel()] = False
     skel = np.nonzero(is_skel)[0]
-    NS = len(skel)
-    sk_id = np.full(N, -1, dtype=np.int64)
-    sk_id[skel] = np.arange(NS)
-    Gs = sk_id[disc.dofs[:, Is]]                                      # (ne, ns)
-    # global index of local row/col r: field (q|v resp. w|ψ) * NS + skeleton node
-    Gl = np.concatenate([Gs, Gs + NS], axis=1)                        # (ne, 2ns)
-    rows = np.repeat(Gl[:, :, None], 2 * ns, axis=2)
-    cols = np.repeat(Gl[:, None, :], 2 * ns, axis=1)
-    K = sps.csr_matrix((S.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * NS, 2 * NS))
-    rhs = np.concatenate([bvec[skel], -fvec[skel]])
-    np.add.at(rhs, Gl, corr)
-    # strong ψ = g on the boundary: drop v-rows and ψ-columns of boundary nodes
-    bd = disc.boundary[skel]
-    inner = np.nonzero(~bd)[0]
-    keep_rows = np.concatenate([np.arange(NS), NS + inner])
-    keep_cols = keep_rows
-    psi_s = np.zeros(NS)
-    psi_s[bd] = g_b  # boundary dofs are all skeleton dofs, in ascending order
-    Kc = K[keep_rows]
-    b = rhs[keep_rows] - Kc[:, NS + np.nonzero(bd)[0]] @ g_b
-    Kc = Kc[:, keep_cols]
-    w_s, psi_s[inner], _, info = _solve_interleaved(Kc, b, NS, inner, params)
+    inner = ~disc.boundary[skel]
+    pos_w = np.arange(len(skel)) + np.cumsum(inner) - inner
+    pos_psi = np.where(inner, pos_w + 1, -1)
+    n = len(skel) + int(inner.sum())
+    node = np.full(N, -1, dtype=np.int64)
+    node[skel] = np.arange(len(skel))
+    iw, ip = pos_w[node[sk_dofs]], pos_psi[node[sk_dofs]]            # (ne, ns)
+    rows, cols, vals = [], [], []
+    for S, r, c in ((Sqw, iw, iw), (Sqp, iw, ip), (Svw, ip, iw)):
+        R = np.broadcast_to(r[:, :, None], S.shape)
+        C = np.broadcast_to(c[:, None, :], S.shape)
+        keep = (R >= 0) & (C >= 0)
+        rows.append(R[keep])
+        cols.append(C[keep])
+        vals.append(S[keep])
+    K = sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(n, n))
+    b = np.zeros(n)
+    b[pos_w] = bvec[skel]
+    b[pos_psi[inner]] = -fvec[skel[inner]]
+    b += np.bincount(iw.ravel(), rq.ravel(), minlength=n)
+    b += np.bincount(ip[ip >= 0], rv[ip >= 0], minlength=n)
+    x, _, info = linear_solve(K, b, params)
     w = np.zeros(N)
-    psi = np.zeros(N)
-    w[skel] = w_s
-    psi[skel] = psi_s
-    xS = np.concatenate([w[disc.dofs[:, Is]], psi[disc.dofs[:, Is]]], axis=1)
-    xB = X[:, :, 2 * ns] - np.einsum("ebs,es->eb", X[:, :, :2 * ns], xS)
-    w[bub] = xB[:, :nb]
-    psi[bub] = xB[:, nb:]
-    residual = full_residual(disc, Mv, Av, Lv, fvec, bvec, g_b, w, psi)
+    psi = psi_known.copy()
+    w[skel] = x[pos_w]
+    psi[skel[inner]] = x[pos_psi[inner]]
+    ws, ps = w[sk_dofs][:, :, None], psi[sk_dofs][:, :, None]
+    w[bub] = Wc + (Ww @ ws)[:, :, 0]
+    psi[bub] = Pc + (Pw @ ws + Pp @ ps)[:, :, 0]
+    residual = full_residual(disc, Mv, Av, Lv, fvec, bvec, w, psi)
     if residual > params.residual_tol:
         raise SolverError(f"mfem: the condensed solve left a relative residual {residual:.3g} "
                           f"in the full system, above residual_tol = {params.residual_tol:g}")
-    info["condensed_unknowns"] = int(Kc.shape[0])
+    info["condensed_unknowns"] = int(n)
     n_full = int(N + (~disc.boundary).sum())
     return w, psi, residual, n_full, info
 
 
-def full_residual(disc, Mv, Av, Lv, fvec, bvec, g_b, w, psi) -> float:
+def full_residual(disc, Mv, Av, Lv, fvec, bvec, w, psi) -> float:
     """‖K x - b‖/‖b‖ of the uncondensed system (boundary ψ eliminated), by element matvecs."""
-    we, pe = w[disc.dofs], psi[disc.dofs]
-    rq = np.zeros(disc.ndofs)
-    rv = np.zeros(disc.ndofs)
-    np.add.at(rq, disc.dofs, np.einsum("ekl,el->ek", Mv, we) + np.einsum("ekl,el->ek", Av, pe))
-    np.add.at(rv, disc.dofs, np.einsum("ekl,el->ek", Lv, we))
+    dofs = disc.dofs
+    we, pe = w[dofs][:, :, None], psi[dofs][:, :, None]
     inner = ~disc.boundary
+    pb = np.where(disc.boundary, psi, 0.0)[dofs][:, :, None]
+
+    def summed(Ke, xe):
+        return np.bincount(dofs.ravel(), (Ke @ xe).ravel(), minlength=disc.ndofs)
+
+    rq = summed(Mv, we) + summed(Av, pe)
+    rv = summed(Lv, we)
     # the right-hand side with the boundary lifting, as the uncondensed path forms it
-    pb = np.where(disc.boundary, psi, 0.0)
-    lift = np.zeros(disc.ndofs)
-    np.add.at(lift, disc.dofs, np.einsum("ekl,el->ek", Av, pb[disc.dofs]))
-    b = np.concatenate([bvec - lift, -fvec[inner]])
+    b = np.concatenate([bvec - summed(Av, pb), -fvec[inner]])
     r = np.concatenate([rq - bvec, rv[inner] + fvec[inner]])
     return float(np.linalg.norm(r) / max(np.linalg.norm(b), 1e-300))
 
@@ -338,68 +419,21 @@ def _solve_interleaved(K, rhs: np.ndarray, n_w: int, psi_nodes: np.ndarray, para
     Returns w, ψ, the residual and the solver info."""
     key = np.concatenate([2 * np.arange(n_w), 2 * psi_nodes + 1])
     perm = np.argsort(key, kind="stable")
-    x, residual, info = _linear_solve(K[perm][:, perm].tocsc(), rhs[perm], params)
+    x, residual, info = linear_solve(K[perm][:, perm].tocsc(), rhs[perm], params)
     sol = np.empty_like(x)
     sol[perm] = x
     return sol[:n_w], sol[n_w:], residual, info
 
 
-def condition_estimate(K, lu) -> float:
-    """‖K‖₁ ‖K⁻¹‖₁ by Hager–Higham's 1-norm estimator (a few solves with the LU factors)."""
-    import scipy.sparse.linalg as spla
-
-    inv = spla.LinearOperator(K.shape, matvec=lu.solve, rmatvec=lambda v: lu.solve(v, trans="T"),
-                              dtype=float)
-    return float(spla.onenormest(inv, t=1) * spla.norm(K, 1))
-
-
-def _linear_solve(K, b: np.ndarray, params: MFEMParams) -> tuple[np.ndarray, float, dict]:
-    """Sparse LU (COLAMD column ordering) or ILU-preconditioned GMRES; residual checked."""
-    import scipy.sparse.linalg as spla
-
-    t0 = time.perf_counter()
-    info: dict = {"nnz": int(K.nnz)}
-    if params.linear_solver == "direct":
-        try:
-            lu = spla.splu(K, permc_spec="COLAMD")
-        except RuntimeError as exc:
-            raise SolverError(f"mfem: the sparse LU factorisation failed ({exc}); the system "
-                              f"({K.shape[0]} unknowns) is singular") from None
-        x = lu.solve(b)
-        info["lu_nnz"] = int(lu.L.nnz + lu.U.nnz)
-        info["condition_estimate"] = condition_estimate(K, lu)
+def mesher_for(domain, params: MFEMParams):
+    """The mesher of a solve: a numpy grid for structured rectangles without refinement
+    points (gmsh is not loaded), gmsh otherwise."""
+    if params.structured and domain.shape == "rectangle" and not params.refine:
+        from stressgeo_plugins.meshing.structured import StructuredMesher as Mesher
     else:
-        try:
-            ilu = spla.spilu(K, drop_tol=1e-5, fill_factor=20, permc_spec="COLAMD")
-        except RuntimeError as exc:
-            raise SolverError(f"mfem: the incomplete LU preconditioner failed ({exc})") from None
-        pre = spla.LinearOperator(K.shape, ilu.solve)
-        its = [0]
-
-        def count(_):
-            its[0] += 1
-
-        x, code = spla.gmres(K, b, M=pre, rtol=0.1 * params.residual_tol, atol=0.0,
-                             restart=200, maxiter=20, callback=count, callback_type="pr_norm")
-        info["iterations"] = its[0]
-        if code < 0:
-            raise SolverError(f"mfem: GMRES broke down (code {code})")
-    info["solve_seconds"] = time.perf_counter() - t0
-    cond = info.get("condition_estimate")
-    if cond is not None and not cond <= params.condition_limit:
-        msg = (f"mfem: the system's condition estimate {cond:.3g} exceeds condition_limit = "
-               f"{params.condition_limit:g} ({K.shape[0]} unknowns): about "
-               f"{np.log10(cond * np.finfo(float).eps) + 16:.0f} of 16 digits may be lost "
-               f"(a nearly degenerate fabric, or p and h far too fine)")
-        if not params.allow_ill_conditioned:
-            raise SolverError(msg + "; set allow_ill_conditioned = true to accept it")
-        info.setdefault("warnings", []).append(msg)
-    residual = float(np.linalg.norm(K @ x - b) / max(np.linalg.norm(b), 1e-300))
-    if not np.all(np.isfinite(x)) or residual > params.residual_tol:
-        raise SolverError(f"mfem: the linear solve did not converge: relative residual "
-                          f"{residual:.3g} exceeds residual_tol = {params.residual_tol:g} "
-                          f"({params.linear_solver} solver, {K.shape[0]} unknowns)")
-    return x, residual, info
+        from stressgeo_plugins.meshing.gmsh_mesh import GmshMesher as Mesher
+    return Mesher(domain, params.h, refine=params.refine, refine_h=params.refine_h,
+                  refine_grade=params.refine_grade, structured=params.structured)
 
 
 class MFEMBackend(Backend):
@@ -419,15 +453,11 @@ class MFEMBackend(Backend):
 
     def solve_once(self, problem: Problem, params: MFEMParams) -> MFEMSolution:
         """One solve at the given order and mesh size."""
-        from stressgeo_plugins.meshing.gmsh_mesh import GmshMesher
-
         from .mfem_fe import Discretisation
 
         times: dict[str, float] = {}
         t0 = time.perf_counter()
-        with GmshMesher(problem.domain, params.h, refine=params.refine,
-                        refine_h=params.refine_h, refine_grade=params.refine_grade,
-                        structured=params.structured) as mesher:
+        with mesher_for(problem.domain, params) as mesher:
             times["mesh_seconds"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             disc = Discretisation(mesher, params.order, curved=params.curved)

@@ -1,8 +1,11 @@
 """High-order H1 triangles for the mfem backend: MFEM space and numbering, numpy kernels.
 
-MFEM supplies the mesh, the H1 finite-element space of order p (its dof numbering, shared
-edge dofs oriented consistently) and the reference nodes and quadrature rules. The element
-kernels are numpy: the nodal basis of MFEM's H1 triangle is re-expressed in Dubiner's
+MFEM supplies the reference element (the nodes of its order-p H1 triangle) and the quadrature
+rules; the global numbering is MFEM's layout (vertex dofs, then each edge's dofs ordered from
+its lower-numbered vertex, then element interiors), built with numpy from the mesh arrays, and
+the MFEM mesh and space themselves are made only on request (:meth:`Discretisation.mfem_space`,
+which also checks that both numberings couple the same local dofs). The element kernels are
+numpy: the nodal basis of MFEM's H1 triangle is re-expressed in Dubiner's
 orthogonal basis, so values, gradients and Hessians are evaluated at any batch of reference
 points at once (quadrature points of every element, or arbitrary points), and all element
 matrices are formed by batched einsum over elements and quadrature points. Fabric enters at
@@ -12,12 +15,16 @@ Geometry is isoparametric: each element is mapped by the same order-p Lagrange b
 on a curved boundary are bent onto the true curve with a Gordon–Hall blend, so a circle is
 represented to O(h^{p+1}) and the rates of the formulation are kept.
 
+Everything that depends only on p (the basis, its tables at the quadrature rules, reference
+matrices) is computed once per process and order.
+
 mfem is imported inside functions only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from stressgeo_plugins.meshing.gmsh_mesh import GmshMesher, LinearMesh
@@ -93,6 +100,27 @@ class TriangleBasis:
         # element-interior ("bubble") dofs, owned by one element (static condensation)
         self.interior = np.nonzero(lam.min(axis=1) > 1e-12)[0]
         self.skeleton = np.nonzero(lam.min(axis=1) <= 1e-12)[0]
+        #: interior dofs of each local edge (i, j), ordered from vertex i to vertex j
+        self.edge_inner = []
+        for le, (_, j) in enumerate(LOCAL_EDGES):
+            k = np.setdiff1d(self.edge_dofs[le], [0, 1, 2])
+            k = k[np.argsort(lam[k, j])]
+            t = lam[k, j]
+            if not np.allclose(t, 1.0 - t[::-1], atol=1e-12):  # pragma: no cover
+                raise ValueError("edge nodes not symmetric: edge dofs cannot be shared")
+            self.edge_inner.append(k)
+        self._tables: dict[int, tuple[np.ndarray, ...]] = {}
+
+    def at_rule(self, rule_order: int) -> tuple[np.ndarray, ...]:
+        """(R, w, B, dB, HB): the triangle rule of that order and the basis tables there,
+        computed once per order (read-only arrays)."""
+        if rule_order not in self._tables:
+            R, w = triangle_rule(rule_order)
+            tabs = (R, w, *self.eval(R))
+            for a in tabs:
+                a.flags.writeable = False
+            self._tables[rule_order] = tabs
+        return self._tables[rule_order]
 
     def _nodal_coefficients(self) -> np.ndarray:
         """inv(V) of the Vandermonde matrix V of the modes at the nodes, refined by two
@@ -144,27 +172,42 @@ class TriangleBasis:
                 np.tensordot(hess, self.coef, axes=([1], [0])).transpose(0, 2, 1))
 
 
+@cache
+def triangle_basis(order: int) -> TriangleBasis:
+    """The order-p basis, built once per process (its set-up is independent of the mesh)."""
+    return TriangleBasis(order)
+
+
 def barycentric(R: np.ndarray) -> np.ndarray:
     """(λ0, λ1, λ2) = (1 - ξ - η, ξ, η) of reference points R (n, 2)."""
     return np.column_stack([1.0 - R[:, 0] - R[:, 1], R[:, 0], R[:, 1]])
 
 
+@cache
 def triangle_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
-    """MFEM's triangle quadrature of the given order: points (n, 2), weights (n,)."""
+    """MFEM's triangle quadrature of the given order: points (n, 2), weights (n,) (read-only,
+    read from MFEM once per order)."""
     import mfem.ser as mfem
 
     ir = mfem.IntRules.Get(mfem.Geometry.TRIANGLE, min(order, MAX_RULE_ORDER))
     pts = [ir.IntPoint(i) for i in range(ir.GetNPoints())]
-    return np.array([[q.x, q.y] for q in pts]), np.array([q.weight for q in pts])
+    return _frozen(np.array([[q.x, q.y] for q in pts]), np.array([q.weight for q in pts]))
 
 
+@cache
 def segment_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
-    """MFEM's Gauss rule on [0, 1]: points (n,), weights (n,)."""
+    """MFEM's Gauss rule on [0, 1]: points (n,), weights (n,) (read-only, once per order)."""
     import mfem.ser as mfem
 
     ir = mfem.IntRules.Get(mfem.Geometry.SEGMENT, order)
     pts = [ir.IntPoint(i) for i in range(ir.GetNPoints())]
-    return np.array([q.x for q in pts]), np.array([q.weight for q in pts])
+    return _frozen(np.array([q.x for q in pts]), np.array([q.weight for q in pts]))
+
+
+def _frozen(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
 
 
 @dataclass
@@ -192,33 +235,18 @@ class Discretisation:
     """The order-p H1 space on a (curved) triangle mesh: numbering, nodes, boundary."""
 
     def __init__(self, mesher: GmshMesher, order: int, curved: bool = True):
-        import mfem.ser as mfem
-
         lm: LinearMesh = mesher.mesh
         self.linear = lm
         self.mesher = mesher
         self.order = order
-        self.basis = TriangleBasis(order)
-        nv, ne, nb = len(lm.vertices), len(lm.triangles), len(lm.edges)
-        mesh = mfem.Mesh(2, nv, ne, nb, 2)
-        for x, y in lm.vertices:
-            mesh.AddVertex([float(x), float(y)])
-        for tri in lm.triangles:
-            mesh.AddTriangle([int(v) for v in tri], 1)
-        for (a, b), part in zip(lm.edges, lm.edge_part, strict=True):
-            mesh.AddBdrSegment([int(a), int(b)], int(part) + 1)
-        # no refinement reordering and counter-clockwise input: element k keeps the vertex
-        # order of lm.triangles[k], which the numpy geometry below relies on
-        mesh.FinalizeTriMesh(1, 0, True)
-        self.mesh = mesh
-        self.fespace = mfem.FiniteElementSpace(mesh, self.basis.fec)
-        self.ndofs = self.fespace.GetNDofs()
-        self.dofs = self._element_dofs(ne)
+        self.basis = triangle_basis(order)
+        ne = len(lm.triangles)
         self.ne = ne
+        self.dofs, self.ndofs = self._numbering()
         # element nodes: affine images of the reference nodes, then the curved edges bent
         V = lm.vertices[lm.triangles]                                   # (ne, 3, 2)
-        lam = barycentric(self.basis.nodes)                             # (nd, 3)
-        X = np.einsum("kv,evd->ekd", lam, V)
+        lam = self.basis.node_lam                                       # (nd, 3)
+        X = np.matmul(lam[None], V)
         self.edge_elem, self.edge_local = self._edge_parents()
         self.curved_edges = mesher.curved_edges() if curved else np.zeros(0, dtype=int)
         if len(self.curved_edges):
@@ -229,30 +257,68 @@ class Discretisation:
         self.curved_elem[self.edge_elem[self.curved_edges]] = True
         self.coords = np.empty((self.ndofs, 2))
         self.coords[self.dofs] = X
-        self._set_mfem_nodes(mfem)
         bd = np.concatenate([self.dofs[self.edge_elem[self.edge_local == le]]
                              [:, self.basis.edge_dofs[le]].ravel() for le in range(3)])
         self.boundary = np.zeros(self.ndofs, dtype=bool)
         self.boundary[bd.ravel()] = True
 
-    def _element_dofs(self, ne: int) -> np.ndarray:
-        """(ne, nd) global dof of each local node, through MFEM's element restriction (one
-        operator application instead of a Python loop over elements)."""
+    def _numbering(self) -> tuple[np.ndarray, int]:
+        """(ne, nd) global dof of each local node and the number of dofs, in MFEM's layout:
+        vertex dofs (the vertex index), then p - 1 dofs per edge ordered from its lower-
+        numbered vertex to the higher (so two elements sharing an edge agree on its nodes
+        whatever their orientation), then each element's interior dofs."""
+        tri = self.linear.triangles
+        nv, ne, p = len(self.linear.vertices), len(tri), self.order
+        bas = self.basis
+        ends = tri[:, LOCAL_EDGES]                                       # (ne, 3, 2)
+        _, edge_id = np.unique(np.sort(ends, axis=2).reshape(-1, 2), axis=0,
+                               return_inverse=True)
+        edge_id = edge_id.reshape(ne, 3)
+        n_edges = int(edge_id.max()) + 1
+        dofs = np.empty((ne, bas.ndof), dtype=np.int64)
+        dofs[:, :3] = tri
+        k = np.arange(p - 1)
+        for le in range(3):
+            forward = ends[:, le, 0] < ends[:, le, 1]
+            pos = np.where(forward[:, None], k[None, :], (p - 2 - k)[None, :])
+            dofs[:, bas.edge_inner[le]] = nv + edge_id[:, le, None] * (p - 1) + pos
+        nb = len(bas.interior)
+        first = nv + n_edges * (p - 1)
+        dofs[:, bas.interior] = first + np.arange(ne)[:, None] * nb + np.arange(nb)[None, :]
+        return dofs, first + ne * nb
+
+    def mfem_space(self):
+        """The MFEM mesh and order-p H1 space of this discretisation (with the curved order-p
+        nodes, so that it prints as curved), built on request; raises if MFEM's element dofs
+        couple local dofs differently from :attr:`dofs`."""
         import mfem.ser as mfem
 
-        nd = self.basis.ndof
-        try:
-            R = self.fespace.GetElementRestriction(mfem.ElementDofOrdering_NATIVE)
-            src = mfem.Vector(np.arange(self.ndofs, dtype=float))
-            out = mfem.Vector(ne * nd)
-            R.Mult(src, out)
-            dofs = np.rint(out.GetDataArray().reshape(ne, nd)).astype(np.int64)
-            if np.array_equal(dofs[0], np.asarray(self.fespace.GetElementDofs(0))):
-                return dofs
-        except (AttributeError, TypeError):  # pragma: no cover - older PyMFEM
-            pass
-        return np.array([self.fespace.GetElementDofs(e) for e in range(ne)],  # pragma: no cover
-                        dtype=np.int64)
+        lm = self.linear
+        nv, ne, nb = len(lm.vertices), len(lm.triangles), len(lm.edges)
+        mesh = mfem.Mesh(2, nv, ne, nb, 2)
+        for x, y in lm.vertices:
+            mesh.AddVertex([float(x), float(y)])
+        for tri in lm.triangles:
+            mesh.AddTriangle([int(v) for v in tri], 1)
+        for (a, b), part in zip(lm.edges, lm.edge_part, strict=True):
+            mesh.AddBdrSegment([int(a), int(b)], int(part) + 1)
+        # no refinement reordering and counter-clockwise input: element k keeps the vertex
+        # order of lm.triangles[k], which the numpy geometry relies on
+        mesh.FinalizeTriMesh(1, 0, True)
+        space = mfem.FiniteElementSpace(mesh, self.basis.fec)
+        theirs = np.array([space.GetElementDofs(e) for e in range(ne)], dtype=np.int64)
+        theirs = np.where(theirs < 0, -1 - theirs, theirs)
+        relabel = np.full(space.GetNDofs(), -1, dtype=np.int64)
+        relabel[theirs.ravel()] = self.dofs.ravel()
+        if space.GetNDofs() != self.ndofs or not np.array_equal(relabel[theirs], self.dofs):
+            raise RuntimeError("mfem: the numpy dof numbering disagrees with MFEM's")
+        mesh.SetCurvature(self.order, False, 2, mfem.Ordering.byNODES)
+        arr = mesh.GetNodes().GetDataArray()
+        if arr.size == 2 * self.ndofs:
+            coords = np.empty((self.ndofs, 2))
+            coords[relabel] = self.coords
+            arr[:] = coords.T.ravel()
+        return mesh, space
 
     def _edge_parents(self) -> tuple[np.ndarray, np.ndarray]:
         """Element and local edge (0: v0v1, 1: v1v2, 2: v2v0) of each boundary edge."""
@@ -294,14 +360,6 @@ class Discretisation:
     def project_boundary(self, points: np.ndarray, edges: np.ndarray) -> np.ndarray:
         """Points near boundary edges moved onto the true boundary (for boundary data)."""
         return self.mesher.project(points, edges)
-
-    def _set_mfem_nodes(self, mfem) -> None:
-        """Give the MFEM mesh the same curved order-p nodes (so it prints as curved)."""
-        self.mesh.SetCurvature(self.order, False, 2, mfem.Ordering.byNODES)
-        nodes = self.mesh.GetNodes()
-        arr = nodes.GetDataArray()
-        if arr.size == 2 * self.ndofs:
-            arr[:] = self.coords.T.ravel()
 
     # -- evaluation ---------------------------------------------------------------------------
     def geometry(self, elems: np.ndarray, B: np.ndarray, dB: np.ndarray,
