@@ -250,7 +250,11 @@ def boundary_load(disc, problem: Problem) -> np.ndarray:
         T = np.matmul((dBs @ dv)[None], Xe)                         # dx/dt along the edge
         ds = np.linalg.norm(T, axis=-1)
         n = np.stack([T[..., 1], -T[..., 0]], axis=-1) / ds[..., None]  # outward (CCW walk)
-        xb = disc.project_boundary(x.reshape(-1, 2), np.repeat(sel, len(t)))
+        xb = x.reshape(-1, 2)
+        bent = np.repeat(np.isin(sel, disc.boundary_curved), len(t))  # others lie on ∂Ω
+        if bent.any():
+            xb = xb.copy()
+            xb[bent] = disc.project_boundary(xb[bent], np.repeat(sel, len(t))[bent])
         _, grad_b = problem.boundary.evaluate(xb)
         F = problem.fabric.evaluate(x.reshape(-1, 2)).F
         flux = np.einsum("ni,nij,nj->n", n.reshape(-1, 2), F, grad_b).reshape(len(e), len(t))

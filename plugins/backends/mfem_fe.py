@@ -248,7 +248,9 @@ class Discretisation:
         lam = self.basis.node_lam                                       # (nd, 3)
         X = np.matmul(lam[None], V)
         self.edge_elem, self.edge_local = self._edge_parents()
-        self.curved_edges = mesher.curved_edges() if curved else np.zeros(0, dtype=int)
+        #: boundary edges whose true boundary is curved, and those bent onto it (curved)
+        self.boundary_curved = mesher.curved_edges()
+        self.curved_edges = self.boundary_curved if curved else np.zeros(0, dtype=int)
         if len(self.curved_edges):
             X = self._bend(X, mesher, lam)
         self.X = X

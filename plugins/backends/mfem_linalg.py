@@ -1,11 +1,13 @@
 """The mfem backend's linear solve: factorisation, condition estimate, residual check.
 
 :func:`factorise` picks a dense LU (LAPACK through scipy.linalg) for systems of at most
-``DENSE_MAX`` unknowns, where it is faster than a sparse factorisation (measured: the
-condensed systems of 2 × 2 squares at p ≤ 8, a few hundred unknowns), and scipy's SuperLU with
-a COLAMD column ordering above. Both give a 1-norm condition estimate from their own factors:
-LAPACK's ``gecon`` for the dense LU, Hager–Higham's estimator (scipy's ``onenormest``, a few
-solves) for SuperLU. GMRES with an incomplete-LU preconditioner is the iterative choice.
+``DENSE_MAX`` unknowns, where it is faster than a sparse factorisation, and scipy's SuperLU
+with a COLAMD column ordering above (measured on the condensed systems of the bench problem,
+factorisation + solve + condition estimate, one thread: 106 unknowns 0.13 ms dense against
+0.40 ms SuperLU, 178: 0.34 against 0.76, 322: 1.2 against 1.1, 514: 6.6 against 2.0).
+Both give a 1-norm condition estimate from their own factors: LAPACK's ``gecon`` for the
+dense LU, Hager–Higham's estimator (scipy's ``onenormest``, a few solves) for SuperLU.
+GMRES with an incomplete-LU preconditioner is the iterative choice.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from workbench.errors import SolverError
 
 #: largest system factorised densely (LAPACK); above it SuperLU
-DENSE_MAX = 600
+DENSE_MAX = 300
 
 
 class Factor:
