@@ -57,3 +57,20 @@ def test_bench_cli_tables_and_front(tmp_path):
     pts = [(float(r["total"]), float(r["sigma_error"])) for r in rows if r["method"] == "mfem"]
     nondominated = {p for p in pts if not any(q[0] <= p[0] and q[1] < p[1] for q in pts)}
     assert {(f["total"], f["sigma_error"]) for f in front} == nondominated
+
+
+def test_front_verdict_names_where_mfem_is_behind():
+    from stressgeo_plugins.bench.study import front_verdict, verdict_line
+
+    def c(err, a, b):
+        return {"sigma_error": err, "mfem": None if a is None else {"seconds": a},
+                "ngsolve-hhj": None if b is None else {"seconds": b},
+                "ratio": None if a is None or b is None else a / b}
+
+    ok = [c(1e-3, 1.0, 2.0), c(1e-9, 2.0, 2.0), c(1e-10, 9.0, 1.0)]   # 1e-10 is beyond 1e-9
+    assert front_verdict(ok) == (True, [])
+    assert verdict_line(ok).endswith(": yes")
+    bad = [c(1e-3, 1.0, 2.0), c(1e-6, 3.0, 2.0), c(1e-8, None, 1.0), c(1e-9, 1.0, None)]
+    good, behind = front_verdict(bad)
+    assert not good and [b["sigma_error"] for b in behind] == [1e-6, 1e-8]
+    assert "1e-06 (ratio 1.50)" in verdict_line(bad) and "1e-08 (not reached)" in verdict_line(bad)

@@ -7,7 +7,16 @@ import importlib.util
 from pathlib import Path
 
 from .problems import PROBLEMS
-from .study import Row, compare_fronts, machine, observed_orders, plan, run_point, write
+from .study import (
+    Row,
+    compare_fronts,
+    machine,
+    observed_orders,
+    plan,
+    run_point,
+    verdict_line,
+    write,
+)
 
 PEER_MODULES = {"ngsolve-hhj": "ngsolve", "skfem-argyris": "skfem"}
 
@@ -58,7 +67,9 @@ def run(args) -> int:
         print("\ntime to reach a sigma error, aniso-square (mesh to solution):")
         for c in cmp:
             print(f"  {c['sigma_error']:.0e}: mfem {_at(c['mfem'])}   hhj {_at(c['ngsolve-hhj'])}"
-                  + (f"   ratio {c['ratio']:.2f}" if c["ratio"] is not None else ""))
+                  + (f"   mfem/hhj {c['ratio']:.2f}" if c["ratio"] is not None else ""))
+        if any(c["ngsolve-hhj"] for c in cmp):
+            print(verdict_line(cmp))
     if not args.no_plots:
         from .plots import charts
 

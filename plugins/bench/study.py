@@ -198,6 +198,26 @@ def compare_fronts(rows: list[Row], problem: str = "aniso-square", a: str = "mfe
     return out
 
 
+def front_verdict(cmp: list[dict], worst: float = 1e-9) -> tuple[bool, list[dict]]:
+    """Whether mfem's time is at most HHJ's at every σ error from 1e-3 to ``worst`` that HHJ
+    reaches, and the comparisons where it is not (mfem slower, or not reaching it)."""
+    behind = [c for c in cmp if c["sigma_error"] >= worst * (1 - 1e-9)
+              and c["ngsolve-hhj"] is not None
+              and (c["mfem"] is None or c["ratio"] > 1.0)]
+    return not behind, behind
+
+
+def verdict_line(cmp: list[dict]) -> str:
+    """One sentence: is the mfem front at or below HHJ's from 1e-3 to 1e-9, and where not."""
+    ok, behind = front_verdict(cmp)
+    if ok:
+        return "mfem at or below HHJ at every sigma error from 1e-3 to 1e-9: yes"
+    where = ", ".join(f"{c['sigma_error']:.0e} (" + ("not reached" if c["ratio"] is None
+                                                      else f"ratio {c['ratio']:.2f}") + ")"
+                      for c in behind)
+    return f"mfem at or below HHJ at every sigma error from 1e-3 to 1e-9: no, behind at {where}"
+
+
 def machine() -> dict:
     import os
 
@@ -232,6 +252,7 @@ def write(rows: list[Row], outdir: Path) -> dict:
                "orders": {p: observed_orders([r for r in rows if r.problem == p])
                           for p in sorted({r.problem for r in rows})},
                "mfem_vs_hhj": compare_fronts(rows)}
+    summary["mfem_at_or_below_hhj"] = front_verdict(summary["mfem_vs_hhj"])[0]
     (outdir / "bench.json").write_text(json.dumps(summary, indent=1))
     (outdir / "summary.md").write_text(markdown(json.loads(json.dumps(summary))))
     return summary
@@ -243,7 +264,7 @@ def markdown(summary: dict) -> str:
     m = summary["machine"]
     out = [f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
            f"{m['numpy']}; load average at the end {m['load_average']}.", "",
-           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | ratio |",
+           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | mfem / HHJ |",
            "|---|---|---|---|"]
     for c in summary["mfem_vs_hhj"]:
         def cell(v):
@@ -251,6 +272,8 @@ def markdown(summary: dict) -> str:
         ratio = "-" if c["ratio"] is None else f"{c['ratio']:.2f}"
         out.append(f"| {c['sigma_error']:.0e} | {cell(c['mfem'])} | {cell(c['ngsolve-hhj'])} | "
                    f"{ratio} |")
+    if any(c["ngsolve-hhj"] for c in summary["mfem_vs_hhj"]):
+        out += ["", verdict_line(summary["mfem_vs_hhj"])]
     out += ["", "Pareto fronts (mesh to solution):", "",
             "| problem / method | (p, n): unknowns, seconds, σ error |", "|---|---|"]
     for key, front in summary["fronts"].items():
