@@ -13,7 +13,7 @@ from .study import (
     machine,
     observed_orders,
     plan,
-    run_point,
+    run_points,
     verdict_line,
     write,
 )
@@ -44,17 +44,18 @@ def run(args) -> int:
         print(f"note: {', '.join(sorted(missing))} not installed (pip install "
               f"'stressgeo[bench]'); their rows are skipped")
         points = [pt for pt in points if pt[1] not in missing]
-    rows: list[Row] = []
+    print(f"{len(points)} points: one warm-up run each, then {args.repeat} timed passes over "
+          f"all of them (median per point)", flush=True)
+    rows: list[Row] = run_points([(PROBLEMS[prob], method, order, n)
+                                  for prob, method, order, n in points], args.repeat,
+                                 progress=lambda k, m: print(f"  pass {k}/{m}", flush=True))
     print(f"{'problem':<14} {'method':<14} {'p':>2} {'n':>3} {'dofs':>7} {'setup':>7} "
           f"{'asm':>7} {'solve':>7} {'recov':>7} {'total s':>8} {'MB':>6} {'psi err':>9} "
           f"{'sigma err':>9}")
-    for prob, method, order, n in points:
-        r = run_point(PROBLEMS[prob], method, order, n, args.repeat)
-        rows.append(r)
+    for r in rows:
         print(f"{r.problem:<14} {r.method:<14} {r.order:>2} {r.n:>3} {r.dofs:>7} "
               f"{_s(r.setup)} {_s(r.assembly)} {_s(r.solve)} {_s(r.recovery)} "
-              f"{r.total:>8.4f} {_mb(r.peak_mb)} {r.psi_error:>9.2e} {r.sigma_error:>9.2e}",
-              flush=True)
+              f"{r.total:>8.4f} {_mb(r.peak_mb)} {r.psi_error:>9.2e} {r.sigma_error:>9.2e}")
     out = Path(args.out)
     write(rows, out)
     print()

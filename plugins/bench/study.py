@@ -7,7 +7,10 @@ spaces, forms), assembly, solve (condensation, factorisation, back-substitution 
 residual check) and recovery (σ at the error's quadrature points, or C⁻¹σ̃ for HHJ). The
 symbolic set-up of a manufactured problem (the source f = Δ(F:∇∇ψ) derived by sympy, done
 once per problem and cacheable by content) is the ``symbolic`` column, outside the front's
-time; imports and the error evaluation are excluded everywhere.
+time; imports and the error evaluation are excluded everywhere. Every point runs once untimed
+first (the warm-up: for mfem it also builds the per-order reference tables, which depend on p
+only and are kept for the process), then the timed runs go in passes over all points, so that
+on a shared machine every method meets the same load.
 """
 
 from __future__ import annotations
@@ -97,35 +100,56 @@ def _workbench_point(problem: BenchProblem, backend: str, order: int, n: int) ->
             "extra": {"residual": res.solution.residual}}
 
 
+def _runner(problem: BenchProblem, method: str, order: int, n: int):
+    """A function that runs one point once and returns its timings and errors."""
+    if method in ("mfem", "fd"):
+        return lambda: _workbench_point(problem, method, order, n)
+    from . import peers
+
+    psi, F = problem.sympy()
+    if method == "ngsolve-hhj":
+        return lambda: peers.ngsolve_hhj(psi, F, n, order)
+    if method == "skfem-argyris":
+        return lambda: peers.skfem_argyris(psi, F, n, disk=not problem.square)
+    raise ValueError(f"unknown method {method!r}")
+
+
 def run_point(problem: BenchProblem, method: str, order: int, n: int, repeat: int) -> Row:
     """Median of ``repeat`` timed runs (after one untimed warm-up run) and the peak RSS."""
-    if method in ("mfem", "fd"):
-        def once():
-            return _workbench_point(problem, method, order, n)
-    else:
-        from . import peers
+    return run_points([(problem, method, order, n)], repeat)[0]
 
-        psi, F = problem.sympy()
-        if method == "ngsolve-hhj":
-            def once():
-                return peers.ngsolve_hhj(psi, F, n, order)
-        elif method == "skfem-argyris":
-            def once():
-                return peers.skfem_argyris(psi, F, n, disk=not problem.square)
-        else:
-            raise ValueError(f"unknown method {method!r}")
-    base = _peak_reset()
-    once()
-    peak = _status("VmHWM")
-    runs = [once() for _ in range(repeat)]
+
+def run_points(points: list[tuple[BenchProblem, str, int, int]], repeat: int,
+               progress=None) -> list[Row]:
+    """Every point's median of ``repeat`` timed runs after one untimed warm-up run (which
+    also gives the peak RSS). The timed runs go in passes over all points, so on a shared
+    machine every method meets the same load: a point's samples spread over the whole run
+    instead of falling into one stretch of it."""
+    once = [_runner(*pt) for pt in points]
+    peaks = []
+    for f in once:
+        base = _peak_reset()
+        f()
+        peak = _status("VmHWM")
+        peaks.append(None if base is None or peak is None else max(peak - base, 0.0))
+    runs: list[list[dict]] = [[] for _ in points]
+    for k in range(repeat):
+        for i, f in enumerate(once):
+            runs[i].append(f())
+        if progress is not None:
+            progress(k + 1, repeat)
+    return [_row(pt, r, peak, repeat) for pt, r, peak in zip(points, runs, peaks, strict=True)]
+
+
+def _row(point, runs: list[dict], peak: float | None, repeat: int) -> Row:
+    problem, method, order, n = point
     med = {k: (statistics.median(r[k] for r in runs) if runs[0][k] is not None else None)
            for k in TIME_KEYS}
     total = statistics.median(sum(r[k] or 0.0 for k in ("setup", "assembly", "solve"))
                               for r in runs)
     last = runs[-1]
     return Row(problem.name, method, order, n, last["dofs"], med["setup"], med["assembly"],
-               med["solve"], med["recovery"], total, last.get("symbolic"),
-               None if base is None or peak is None else max(peak - base, 0.0),
+               med["solve"], med["recovery"], total, last.get("symbolic"), peak,
                last["psi_error"], last["sigma_error"], repeat, last.get("extra", {}))
 
 
