@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 from pathlib import Path
 
 from .problems import PROBLEMS
@@ -34,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
     points = [pt for pt in plan(args.quick)
               if (args.problems is None or pt[0] in args.problems)
               and (args.methods is None or pt[1] in args.methods)
@@ -57,7 +59,7 @@ def run(args) -> int:
               f"{_s(r.setup)} {_s(r.assembly)} {_s(r.solve)} {_s(r.recovery)} "
               f"{r.total:>8.4f} {_mb(r.peak_mb)} {r.psi_error:>9.2e} {r.sigma_error:>9.2e}")
     out = Path(args.out)
-    write(rows, out)
+    write(rows, out, load_start)
     print()
     print("observed orders of the sigma error in h:")
     for prob in sorted({r.problem for r in rows}):
@@ -77,9 +79,9 @@ def run(args) -> int:
         for path in charts(rows, out):
             print(f"wrote {path}")
     m = machine()
-    print(f"\nmachine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, load "
-          f"{m['load_average']}; wrote {out / 'rows.csv'}, {out / 'bench.json'} and "
-          f"{out / 'summary.md'}")
+    print(f"\nmachine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, load average "
+          f"{load_start} at the start, {m['load_average']} at the end; wrote "
+          f"{out / 'rows.csv'}, {out / 'bench.json'} and {out / 'summary.md'}")
     return 0
 
 

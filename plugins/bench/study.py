@@ -258,7 +258,7 @@ def machine() -> dict:
             "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None}
 
 
-def write(rows: list[Row], outdir: Path) -> dict:
+def write(rows: list[Row], outdir: Path, load_start=None) -> dict:
     """rows.csv, bench.json (rows, fronts, orders, front comparison, machine) and summary.md
     (the same as markdown tables)."""
     outdir.mkdir(parents=True, exist_ok=True)
@@ -268,7 +268,7 @@ def write(rows: list[Row], outdir: Path) -> dict:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         w.writerows(dicts)
-    summary = {"machine": machine(), "rows": dicts,
+    summary = {"machine": {**machine(), "load_average_start": load_start}, "rows": dicts,
                "fronts": {f"{p}/{m}": [asdict(r) for r in pareto(
                    [r for r in rows if r.problem == p and r.method == m])]
                    for p in sorted({r.problem for r in rows})
@@ -282,12 +282,17 @@ def write(rows: list[Row], outdir: Path) -> dict:
     return summary
 
 
+def _load(v) -> str:
+    return "unknown" if v is None else "(" + ", ".join(f"{x:.1f}" for x in v) + ")"
+
+
 def markdown(summary: dict) -> str:
     """The README's tables: σ error → seconds for mfem and HHJ, every method's Pareto front
     per problem, the observed orders and the machine."""
     m = summary["machine"]
     out = [f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
-           f"{m['numpy']}; load average at the end {m['load_average']}.", "",
+           f"{m['numpy']}; load average (1, 5, 15 min) at the start "
+           f"{_load(m.get('load_average_start'))}, at the end {_load(m['load_average'])}.", "",
            "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | mfem / HHJ |",
            "|---|---|---|---|"]
     for c in summary["mfem_vs_hhj"]:
