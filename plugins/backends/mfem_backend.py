@@ -329,7 +329,8 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     psi_known = np.zeros(disc.ndofs)
     psi_known[disc.boundary] = g_b
     loc = np.concatenate([Is, Ib])
-    ne = disc.ne
+    nd, ne = basis.ndof, disc.ne
+    flat = (loc[:, None] * nd + loc[None, :]).ravel()
     Ww = np.empty((ne, nb, ns))
     Wc = np.empty((ne, nb))
     Pw, Pp = np.empty_like(Ww), np.empty_like(Ww)
@@ -337,7 +338,9 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     Sqw, Sqp, Svw = (np.empty((ne, ns, ns)) for _ in range(3))
     rq, rv = np.empty((ne, ns)), np.empty((ne, ns))
     for e in _chunks(ne, params.chunk):  # bounded memory at high p on large meshes
-        M, A, L = (K[e][:, loc[:, None], loc] for K in (Mv, Av, Lv))  # skeleton dofs first
+        blk = slice(e[0], e[-1] + 1)  # chunks are ranges; skeleton dofs first
+        M, A, L = (np.take(K.reshape(ne, -1)[blk], flat, axis=1).reshape(-1, nd, nd)
+                   for K in (Mv, Av, Lv))
         Mss, Msb, Mbs, Mbb = M[:, :ns, :ns], M[:, :ns, ns:], M[:, ns:, :ns], M[:, ns:, ns:]
         Ass, Asb, Abs, Abb = A[:, :ns, :ns], A[:, :ns, ns:], A[:, ns:, :ns], A[:, ns:, ns:]
         Lss, Lsb, Lbs, Lbb = L[:, :ns, :ns], L[:, :ns, ns:], L[:, ns:, :ns], L[:, ns:, ns:]
@@ -369,12 +372,12 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     iw, ip = pos_w[node[sk_dofs]], pos_psi[node[sk_dofs]]            # (ne, ns)
     rows, cols, vals = [], [], []
     for S, r, c in ((Sqw, iw, iw), (Sqp, iw, ip), (Svw, ip, iw)):
-        R = np.broadcast_to(r[:, :, None], S.shape)
-        C = np.broadcast_to(c[:, None, :], S.shape)
-        keep = (R >= 0) & (C >= 0)
+        R = np.repeat(r, ns, axis=1).ravel()
+        C = np.repeat(c[:, None, :], ns, axis=1).ravel()
+        keep = np.nonzero((R >= 0) & (C >= 0))[0]
         rows.append(R[keep])
         cols.append(C[keep])
-        vals.append(S[keep])
+        vals.append(S.ravel()[keep])
     K = sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                        shape=(n, n))
     b = np.zeros(n)

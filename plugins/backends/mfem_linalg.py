@@ -84,9 +84,12 @@ class SparseFactor(Factor):
 
 def norm1(K) -> float:
     """The 1-norm (largest absolute column sum) of a sparse matrix."""
-    col = K.tocoo().col if K.format != "csc" else np.repeat(np.arange(K.shape[1]),
-                                                            np.diff(K.indptr))
-    return float(np.bincount(col, np.abs(K.data), minlength=K.shape[1]).max())
+    K = K.tocsc()
+    if K.nnz == 0:
+        return 0.0
+    starts = K.indptr[:-1]
+    sums = np.add.reduceat(np.abs(K.data), np.minimum(starts, K.nnz - 1))
+    return float(np.where(np.diff(K.indptr) > 0, sums, 0.0).max())
 
 
 def factorise(K) -> Factor:
