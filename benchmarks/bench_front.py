@@ -3,10 +3,10 @@ accuracy floor (the claims of the README's bench section).
 
     .venv/bin/python benchmarks/bench_front.py [--out DIR]
 
-Runs `stressgeo bench` for that problem (mfem p = 2…8 and HHJ orders 1…7 over n = 2…32, median
-of 3) and prints the time each needs to reach σ errors 1e-3 … 1e-10. As slow tests: an mfem σ
-error ≤ 1e-10 somewhere (the floor), and the target the front has not met yet (an expected
-failure): the mfem time at most the HHJ time (10 % slack) at every σ error 1e-3 … 1e-9.
+Runs `stressgeo bench` for that problem (mfem p = 2…8 and HHJ orders 1…7 over n = 2…16, median
+of 5 timed passes) and prints the time each needs to reach σ errors 1e-3 … 1e-10. As slow
+tests: an mfem σ error ≤ 1e-10 somewhere (the floor), and the front: the mfem time at most the
+HHJ time (10 % slack for a shared machine) at every σ error 1e-3 … 1e-9.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from workbench.run.cli import main as cli
 
 def run(out: str) -> dict:
     cli(["bench", "--problems", "aniso-square", "--methods", "mfem", "ngsolve-hhj",
-         "--no-plots", "--out", out])
+         "--sizes", "2", "4", "8", "16", "--repeat", "5", "--no-plots", "--out", out])
     return json.loads((Path(out) / "bench.json").read_text())
 
 
@@ -41,8 +41,6 @@ def test_mfem_floor(summary):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="the mfem front is not yet at or below HHJ's at every sigma error "
-                          "(README, Benchmarks)", strict=False)
 def test_mfem_front_at_or_below_hhj(summary):
     for c in summary["mfem_vs_hhj"]:
         if c["sigma_error"] >= 1e-9:

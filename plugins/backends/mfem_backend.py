@@ -1,4 +1,5 @@
-"""Backend ``mfem``: high-order continuous finite elements on gmsh meshes (docs/theory.md §4).
+"""Backend ``mfem``: high-order continuous finite elements on gmsh meshes, or numpy grids for
+structured rectangles (docs/theory.md §4).
 
 Mixed form of Ciarlet–Raviart type (docs/theory.md §4): unknowns ψ and w = F:∇∇ψ, both in the
 order-p H1 space V_p; with F:∇∇ψ = ∇·(F∇ψ) - (∇·F)·∇ψ,
@@ -11,12 +12,12 @@ where (g, ∇ψ_b) is the boundary data from the tractions (docs/theory.md §5).
 ‖ψ - ψ_h‖ = O(h^{p+1}), ‖σ - σ_h‖ = O(h^{p-1}) (σ from the element-wise second derivatives
 of ψ_h, docs/theory.md §1). Boundary ψ dofs are eliminated; for p ≥ 3 the element-interior
 (bubble) unknowns are condensed out element by element (batched numpy); the rest (w and
-interior ψ) are interleaved per node and the non-symmetric system is factorised by scipy's
-sparse LU with a fill-reducing column ordering (or solved by GMRES with an incomplete-LU
+interior ψ) are interleaved per node and the non-symmetric system is factorised (mfem_linalg:
+dense LAPACK LU when small, scipy's SuperLU otherwise; or GMRES with an incomplete-LU
 preconditioner). The residual of the full system is checked against residual_tol.
 
 mfem and gmsh are imported only when the backend solves (a run with another backend never
-loads them).
+loads them; a structured rectangle never loads gmsh).
 """
 
 from __future__ import annotations
@@ -447,7 +448,7 @@ class MFEMBackend(Backend):
     name = "mfem"
     requires = {"mfem": "pip install 'stressgeo[mfem]'", "gmsh": "pip install 'stressgeo[mfem]'"}
     description = ("high-order H1 finite elements (mixed ψ, w = F:∇∇ψ form) on curved gmsh "
-                   "meshes, MFEM spaces, sparse LU (scipy)")
+                   "meshes, MFEM's H1 triangle, LU (LAPACK or SuperLU)")
     Params = MFEMParams
     shapes = ("rectangle", "polygon", "disk", "annulus", "file")
 
