@@ -20,6 +20,7 @@ from stressgeo_plugins.meshing.structured import StructuredMesher  # noqa: E402
 
 from workbench import load_case, run_case  # noqa: E402
 from workbench.geometry import domain as D  # noqa: E402
+from workbench.geometry.boundary import boundary_edges  # noqa: E402
 
 
 def _key(points: np.ndarray) -> list:
@@ -62,6 +63,8 @@ def test_structured_grid_is_gmsh_transfinite_grid():
             return sorted(zip(_key(mid), (m.parts[k] for k in m.edge_part), strict=True))
 
         assert parts(a) == parts(b)
+        # the grid's own boundary edges are the triangles' unshared edges, same orientation
+        assert sorted(map(tuple, b.edges)) == sorted(map(tuple, boundary_edges(b.triangles)))
 
 
 def test_reference_kernels_equal_quadrature_kernels():

@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.errors import SolverError
-from workbench.geometry.boundary import boundary_edges
 
 from .gmsh_mesh import GmshMesher, LinearMesh
 
@@ -42,11 +41,18 @@ def structured_rectangle(domain, h: float) -> LinearMesh:
     a = (j * (nx + 1) + i).ravel()                  # lower-left corner of each square
     b, c, d = a + 1, a + nx + 2, a + nx + 1         # lower-right, upper-right, upper-left
     tri = np.concatenate([np.column_stack([a, b, d]), np.column_stack([b, c, d])])
-    edges = boundary_edges(tri)
-    mid = 0.5 * (verts[edges[:, 0]] + verts[edges[:, 1]])
-    piece, _, _ = domain.locate(mid)
-    names = [p.part for p in domain.pieces]
-    parts = list(dict.fromkeys(names))
-    edge_part = np.array([parts.index(names[k]) for k in range(len(names))])[piece]
+    # boundary edges side by side, oriented as in their triangle (counter-clockwise walk)
+    k, m = np.arange(nx), np.arange(ny)
+    top = ny * (nx + 1)
+    sides = [np.column_stack([k, k + 1]),                                   # bottom
+             np.column_stack([m * (nx + 1) + nx, (m + 1) * (nx + 1) + nx]),  # right
+             np.column_stack([top + k + 1, top + k])[::-1],                  # top
+             np.column_stack([(m + 1) * (nx + 1), m * (nx + 1)])[::-1]]      # left
+    mids = np.array([0.5 * (verts[e[0, 0]] + verts[e[0, 1]]) for e in sides])
+    piece, _, _ = domain.locate(mids)
+    names = [domain.pieces[j].part for j in piece]
+    parts = list(dict.fromkeys(p.part for p in domain.pieces))
+    edges = np.concatenate(sides)
+    edge_part = np.repeat([parts.index(nm) for nm in names], [len(e) for e in sides])
     return LinearMesh(verts, tri.astype(np.int64), edges, edge_part, parts,
                       np.full(len(edges), -1, dtype=np.int64))
