@@ -74,3 +74,6 @@ def test_front_verdict_names_where_mfem_is_behind():
     good, behind = front_verdict(bad)
     assert not good and [b["sigma_error"] for b in behind] == [1e-6, 1e-8]
     assert "1e-06 (ratio 1.50)" in verdict_line(bad) and "1e-08 (not reached)" in verdict_line(bad)
+    for x in bad:  # by CPU seconds mfem is ahead wherever both reach the error
+        x["cpu_ratio"] = None if x["ratio"] is None else 0.5
+    assert [b["sigma_error"] for b in front_verdict(bad, key="cpu_ratio")[1]] == [1e-8]

@@ -464,6 +464,7 @@ class MFEMBackend(Backend):
         from .mfem_fe import Discretisation
 
         times: dict[str, float] = {}
+        cpu0 = time.process_time()
         t0 = time.perf_counter()
         with mesher_for(problem.domain, params) as mesher:
             times["mesh_seconds"] = time.perf_counter() - t0
@@ -477,6 +478,7 @@ class MFEMBackend(Backend):
         condense = params.condense and len(disc.basis.interior) > 0
         solve = solve_condensed if condense else solve_system
         w, psi, residual, n, sinfo = solve(disc, M, A, L, fvec, bvec, g_b, params)
+        times["cpu_seconds"] = time.process_time() - cpu0  # this process, mesh to solution
         lm = disc.linear
         info = {"order": params.order, "elements": int(disc.ne),
                 "vertices": int(len(lm.vertices)), "space_dofs": int(disc.ndofs),

@@ -70,9 +70,11 @@ def run(args) -> int:
         print("\ntime to reach a sigma error, aniso-square (mesh to solution):")
         for c in cmp:
             print(f"  {c['sigma_error']:.0e}: mfem {_at(c['mfem'])}   hhj {_at(c['ngsolve-hhj'])}"
-                  + (f"   mfem/hhj {c['ratio']:.2f}" if c["ratio"] is not None else ""))
+                  + (f"   mfem/hhj {c['ratio']:.2f}" if c["ratio"] is not None else "")
+                  + (f" (cpu {c['cpu_ratio']:.2f})" if c.get("cpu_ratio") is not None else ""))
         if any(c["ngsolve-hhj"] for c in cmp):
             print(verdict_line(cmp))
+            print(verdict_line(cmp, "cpu_ratio"))
     if not args.no_plots:
         from .plots import charts
 

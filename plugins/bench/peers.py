@@ -1,6 +1,7 @@
 """The benchmark's peers, timed like the workbench's backends (set-up → solution, imports and
-error evaluation excluded): NGSolve's Hellan–Herrmann–Johnson method and scikit-fem's Argyris
-element. Both need the ``bench`` extra; each is imported only when its rows run.
+error evaluation excluded; wall and process CPU seconds): NGSolve's Hellan–Herrmann–Johnson
+method and scikit-fem's Argyris element. Both need the ``bench`` extra; each is imported only
+when its rows run.
 
 HHJ (constant F only). For constant F, Δ(F:∇∇ψ) = ∇∇:(C∇∇ψ) with C M = (F M + M F)/2: C is
 symmetric and positive definite on symmetric matrices (M:CM = tr(F M²)), so the clamped
@@ -54,7 +55,7 @@ def ngsolve_hhj(psi, F, n: int, order: int, inverse: str = "umfpack") -> dict:
         m = [sum(Li[i, j] * v[j] for j in range(3)) for i in range(3)]
         return ng.CoefficientFunction((m[0], m[2], m[2], m[1]), dims=(2, 2))
 
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     mesh = MakeStructured2DMesh(quads=False, nx=n, ny=n)
     psi_cf, f_cf = cf("psi"), cf("f")
     Xs = ng.HDivDiv(mesh, order=order) * ng.H1(mesh, order=order + 1, dirichlet=".*")
@@ -80,7 +81,7 @@ def ngsolve_hhj(psi, F, n: int, order: int, inverse: str = "umfpack") -> dict:
     gf.vec.data += a.mat.Inverse(Xs.FreeDofs(True), inverse=inverse) * r
     gf.vec.data += a.harmonic_extension * gf.vec
     gf.vec.data += a.inner_solve * r
-    t3 = time.perf_counter()
+    t3, cpu = time.perf_counter(), time.process_time() - c0
     s_h, u_h = gf.components
     hess = cinv(s_h)
     t4 = time.perf_counter()
@@ -92,7 +93,8 @@ def ngsolve_hhj(psi, F, n: int, order: int, inverse: str = "umfpack") -> dict:
     psi_err = np.sqrt(ng.Integrate((u_h - psi_cf) ** 2, mesh, order=q)
                       / ng.Integrate(psi_cf ** 2, mesh, order=q))
     return {"dofs": int(Xs.ndof), "setup": t1 - t0, "assembly": t2 - t1, "solve": t3 - t2,
-            "recovery": t4 - t3, "psi_error": float(psi_err), "sigma_error": float(sig_err)}
+            "recovery": t4 - t3, "cpu": cpu, "psi_error": float(psi_err),
+            "sigma_error": float(sig_err)}
 
 
 def skfem_argyris(psi, F, n: int, disk: bool = False) -> dict:
@@ -111,7 +113,7 @@ def skfem_argyris(psi, F, n: int, disk: bool = False) -> dict:
             for j in range(2))
     f = sp.lambdify((x, y), sp.diff(w, x, 2) + sp.diff(w, y, 2), "numpy")
 
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     if disk:
         mesh = skfem.MeshTri.init_circle(max(int(round(np.log2(max(n, 1)))), 1))
     else:
@@ -153,7 +155,7 @@ def skfem_argyris(psi, F, n: int, disk: bool = False) -> dict:
     I = np.setdiff1d(np.arange(basis.N), D)
     sol = xb.copy()
     sol[I] = spla.spsolve(K[I][:, I].tocsc(), b[I] - K[I][:, D] @ xb[D])
-    t3 = time.perf_counter()
+    t3, cpu = time.perf_counter(), time.process_time() - c0
     field = basis.interpolate(sol)
     H = field.hess
     t4 = time.perf_counter()
@@ -166,5 +168,5 @@ def skfem_argyris(psi, F, n: int, disk: bool = False) -> dict:
     u_ex = d["u"](X, Y)
     psi_err = np.sqrt(np.sum((np.asarray(field) - u_ex) ** 2 * dx) / np.sum(u_ex ** 2 * dx))
     return {"dofs": int(basis.N), "setup": t1 - t0, "assembly": t2 - t1, "solve": t3 - t2,
-            "recovery": t4 - t3, "psi_error": float(psi_err),
+            "recovery": t4 - t3, "cpu": cpu, "psi_error": float(psi_err),
             "sigma_error": float(np.sqrt(num / den))}

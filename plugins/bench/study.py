@@ -43,6 +43,7 @@ class Row:
     solve: float | None
     recovery: float | None
     total: float           # setup + assembly + solve: mesh to solution
+    cpu: float | None      # process CPU seconds of the same span
     symbolic: float | None
     peak_mb: float | None
     psi_error: float
@@ -95,6 +96,7 @@ def _workbench_point(problem: BenchProblem, backend: str, order: int, n: int) ->
     else:
         split = {"setup": None, "assembly": None, "solve": stage}
     return {"dofs": res.solution.dofs, **split, "recovery": recovery,
+            "cpu": info.get("cpu_seconds"),
             "symbolic": res.stages.get("loads", 0.0) + res.stages.get("problem", 0.0),
             "psi_error": res.errors["psi_l2_rel"], "sigma_error": res.errors["sigma_l2_rel"],
             "extra": {"residual": res.solution.residual}}
@@ -148,8 +150,10 @@ def _row(point, runs: list[dict], peak: float | None, repeat: int) -> Row:
     total = statistics.median(sum(r[k] or 0.0 for k in ("setup", "assembly", "solve"))
                               for r in runs)
     last = runs[-1]
+    cpu = (statistics.median(r["cpu"] for r in runs)
+           if all(r.get("cpu") is not None for r in runs) else None)
     return Row(problem.name, method, order, n, last["dofs"], med["setup"], med["assembly"],
-               med["solve"], med["recovery"], total, last.get("symbolic"), peak,
+               med["solve"], med["recovery"], total, cpu, last.get("symbolic"), peak,
                last["psi_error"], last["sigma_error"], repeat, last.get("extra", {}))
 
 
@@ -184,10 +188,11 @@ def pareto(rows: Iterable[Row]) -> list[Row]:
     return front
 
 
-def time_to(rows: list[Row], target: float) -> Row | None:
-    """The fastest point whose σ error is at most ``target``."""
-    ok = [r for r in rows if r.sigma_error <= target]
-    return min(ok, key=lambda r: r.total) if ok else None
+def time_to(rows: list[Row], target: float, key: str = "total") -> Row | None:
+    """The fastest point (by wall ``total`` or by ``cpu``) whose σ error is at most
+    ``target``."""
+    ok = [r for r in rows if r.sigma_error <= target and getattr(r, key) is not None]
+    return min(ok, key=lambda r: getattr(r, key)) if ok else None
 
 
 def observed_orders(rows: list[Row]) -> dict[str, dict[int, float]]:
@@ -218,28 +223,40 @@ def compare_fronts(rows: list[Row], problem: str = "aniso-square", a: str = "mfe
                                                 "n": pa.n},
                     b: None if pb is None else {"seconds": pb.total, "order": pb.order,
                                                 "n": pb.n},
-                    "ratio": None if pa is None or pb is None else pa.total / pb.total})
+                    "ratio": None if pa is None or pb is None else pa.total / pb.total,
+                    "cpu_ratio": _cpu_ratio(ra, rb, tgt)})
     return out
 
 
-def front_verdict(cmp: list[dict], worst: float = 1e-9) -> tuple[bool, list[dict]]:
-    """Whether mfem's time is at most HHJ's at every σ error from 1e-3 to ``worst`` that HHJ
-    reaches, and the comparisons where it is not (mfem slower, or not reaching it)."""
+def _cpu_ratio(ra: list[Row], rb: list[Row], target: float) -> float | None:
+    """The same comparison by process CPU seconds (less sensitive to a shared machine's
+    load than wall time)."""
+    pa, pb = time_to(ra, target, "cpu"), time_to(rb, target, "cpu")
+    return None if pa is None or pb is None else pa.cpu / pb.cpu
+
+
+def front_verdict(cmp: list[dict], worst: float = 1e-9,
+                  key: str = "ratio") -> tuple[bool, list[dict]]:
+    """Whether mfem's time (wall: ``ratio``; CPU: ``cpu_ratio``) is at most HHJ's at every σ
+    error from 1e-3 to ``worst`` that HHJ reaches, and the comparisons where it is not (mfem
+    slower, or not reaching it)."""
     behind = [c for c in cmp if c["sigma_error"] >= worst * (1 - 1e-9)
               and c["ngsolve-hhj"] is not None
-              and (c["mfem"] is None or c["ratio"] > 1.0)]
+              and (c["mfem"] is None or c.get(key) is None or c[key] > 1.0)]
     return not behind, behind
 
 
-def verdict_line(cmp: list[dict]) -> str:
+def verdict_line(cmp: list[dict], key: str = "ratio") -> str:
     """One sentence: is the mfem front at or below HHJ's from 1e-3 to 1e-9, and where not."""
-    ok, behind = front_verdict(cmp)
+    ok, behind = front_verdict(cmp, key=key)
+    head = ("mfem at or below HHJ at every sigma error from 1e-3 to 1e-9"
+            + (" (CPU seconds)" if key == "cpu_ratio" else ""))
     if ok:
-        return "mfem at or below HHJ at every sigma error from 1e-3 to 1e-9: yes"
-    where = ", ".join(f"{c['sigma_error']:.0e} (" + ("not reached" if c["ratio"] is None
-                                                      else f"ratio {c['ratio']:.2f}") + ")"
+        return f"{head}: yes"
+    where = ", ".join(f"{c['sigma_error']:.0e} (" + ("not reached" if c.get(key) is None
+                                                      else f"ratio {c[key]:.2f}") + ")"
                       for c in behind)
-    return f"mfem at or below HHJ at every sigma error from 1e-3 to 1e-9: no, behind at {where}"
+    return f"{head}: no, behind at {where}"
 
 
 def machine() -> dict:
@@ -277,6 +294,8 @@ def write(rows: list[Row], outdir: Path, load_start=None) -> dict:
                           for p in sorted({r.problem for r in rows})},
                "mfem_vs_hhj": compare_fronts(rows)}
     summary["mfem_at_or_below_hhj"] = front_verdict(summary["mfem_vs_hhj"])[0]
+    summary["mfem_at_or_below_hhj_cpu"] = front_verdict(summary["mfem_vs_hhj"],
+                                                        key="cpu_ratio")[0]
     (outdir / "bench.json").write_text(json.dumps(summary, indent=1))
     (outdir / "summary.md").write_text(markdown(json.loads(json.dumps(summary))))
     return summary
@@ -293,16 +312,18 @@ def markdown(summary: dict) -> str:
     out = [f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
            f"{m['numpy']}; load average (1, 5, 15 min) at the start "
            f"{_load(m.get('load_average_start'))}, at the end {_load(m['load_average'])}.", "",
-           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | mfem / HHJ |",
-           "|---|---|---|---|"]
+           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | mfem / HHJ | "
+           "same, CPU seconds |", "|---|---|---|---|---|"]
     for c in summary["mfem_vs_hhj"]:
         def cell(v):
             return "-" if v is None else f"{v['seconds']:.4f} ({v['order']}, {v['n']})"
         ratio = "-" if c["ratio"] is None else f"{c['ratio']:.2f}"
+        cpu = "-" if c.get("cpu_ratio") is None else f"{c['cpu_ratio']:.2f}"
         out.append(f"| {c['sigma_error']:.0e} | {cell(c['mfem'])} | {cell(c['ngsolve-hhj'])} | "
-                   f"{ratio} |")
+                   f"{ratio} | {cpu} |")
     if any(c["ngsolve-hhj"] for c in summary["mfem_vs_hhj"]):
-        out += ["", verdict_line(summary["mfem_vs_hhj"])]
+        out += ["", verdict_line(summary["mfem_vs_hhj"]) + ".",
+                "", verdict_line(summary["mfem_vs_hhj"], "cpu_ratio") + "."]
     out += ["", "Pareto fronts (mesh to solution):", "",
             "| problem / method | (p, n): unknowns, seconds, σ error |", "|---|---|"]
     for key, front in summary["fronts"].items():
