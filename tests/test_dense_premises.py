@@ -9,16 +9,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stressgeo_plugins.fabric.loop import resolve_width
 from stressgeo_plugins.sources.dense import make_dense
 
 from workbench import load_case, run_case
+from workbench.geometry.domain import rectangle
+from workbench.grains import forces as fm
+from workbench.grains.coarse_grain import make_kernel
+from workbench.grains.comparison import compare_stress
+from workbench.grains.network import build_network
 
 from .conftest import read_case
 
 
 def _raw_numbers(p):
-    """Area fraction, z of the force-bearing grains, tensile and beyond-Coulomb fractions and
-    the worst Newton residual per grain, from the raw arrays."""
+    """Area fraction, z of the force-bearing grains, tensile, beyond-Coulomb and sliding (on
+    the cone's edge) fractions and the worst Newton residual per grain, from the raw arrays."""
     ij, f, n, r, c = p.contacts, p.forces, p.normals, p.radii, p.centers
     wall = ij[:, 1] < 0
     N = len(c)
@@ -41,6 +47,7 @@ def _raw_numbers(p):
             "z": float(deg[used].sum() / used.sum()),
             "tensile": float(np.mean(fn < -1e-12 * scale)),
             "beyond": float(np.mean(np.abs(ft) > p.mu * fn + 1e-9 * scale)),
+            "sliding": float(np.mean(np.abs(ft) > p.mu * fn - 1e-9 * scale)),
             "residual": float(max(np.abs(net[used]).max(), np.abs(tq[used]).max()) / scale)}
 
 
@@ -52,10 +59,31 @@ def test_dense_packing_is_inside_the_premises():
     assert 0.82 < raw["phi"] < 0.87
     assert raw["tensile"] == 0.0 and raw["beyond"] == 0.0
     assert raw["residual"] < 1e-8
-    # a vertex of the force polytope: z = 3 + (fully mobilised contacts)/N, well below the
-    # frictionless jamming value 4 of the geometric network
-    assert 3.0 <= raw["z"] < p.provenance["z_geometric"] and raw["z"] < 3.9
+    # each wall carries the resultant of the applied stress over its whole side (forces on
+    # the grains: σ·n_in times the side's length; the balancing correction of the discretised
+    # loads moves them by at most 1e-3 of the total, 48)
+    sxx, syy, sxy = 0.5, 1.0, 0.0
+    want = {0: (sxy * 16, syy * 16), 1: (-sxy * 16, -syy * 16), 2: (sxx * 16, sxy * 16),
+            3: (-sxx * 16, -sxy * 16)}
+    for k, f in want.items():
+        got = p.forces[p.contacts[:, 1] == -1 - k].sum(0)
+        np.testing.assert_allclose(got, f, atol=1e-3 * 48)
+    # and their first moments too, so the box holds the applied stress: σ = -(1/A) Σ r ⊗ f
+    # over the wall contacts (force balance of every grain moves the sum to the walls)
+    wall = p.contacts[:, 1] < 0
+    S = -np.einsum("ka,kb->ab", p.contact_points[wall], p.forces[wall]) / 16 ** 2
+    np.testing.assert_allclose(S, [[sxx, sxy], [sxy, syy]], atol=5e-3)
+    # thinned towards the fewest force-bearing contacts: near the isostatic z = 3 of rigid
+    # frictional disks, far below the frictionless jamming value 4 of the geometric network
+    assert 3.0 <= raw["z"] < 3.3 < p.provenance["z_geometric"]
     assert raw["z"] == pytest.approx(p.provenance["z_force_bearing"], rel=1e-12)
+    # the first vertex (no thinning) has z ≤ 3 + (sliding contacts)/N, about 3.7 at μ = 1:
+    # the thinning is what brings z down (same geometry, same load, still admissible)
+    v = make_dense(size=[16.0, 16.0], seed=2, stress=[0.5, 1.0, 0.0], mu=1.0, sparsify=0)
+    first = _raw_numbers(v)
+    assert first["tensile"] == 0.0 and first["beyond"] == 0.0 and first["residual"] < 1e-8
+    assert first["z"] > raw["z"] + 0.3
+    assert first["sliding"] > raw["sliding"]
 
 
 def _dense_case(seed: int, size: float, M: float, patch=None) -> dict:
@@ -103,4 +131,30 @@ def test_skill_against_isotropic_elasticity_over_seeds():
     theory's skill against isotropic elasticity with its standard error."""
     out = skill_over_seeds([0, 1, 2, 3, 4], 32.0, 300.0)
     assert all(r["holds"] for r in out["rows"])
-    assert out["isotropic_sem"] < 0.1
+    assert np.isfinite(out["isotropic_sem"]) and out["isotropic_sem"] > 0
+    # the README's reading of it: no measurable gain over isotropic elasticity (the mean
+    # skill is not two standard errors above zero)
+    assert out["isotropic_mean"] < 2 * out["isotropic_sem"]
+
+
+def test_fair_comparison_on_the_dense_packing_has_no_boundary_band_excess():
+    """A dense packing (homogeneous) loaded uniformly through its walls, with the grains' own
+    forces, against the applied stress (the continuum answer for any constant fabric).
+    Treated alike, the band next to the walls is no worse than the interior (within 20 %);
+    untreated, the truncation alone makes it much worse; the renormalised grain mean is the
+    applied stress."""
+    p = make_dense(size=[24.0, 24.0], seed=3, stress=[0.5, 1.0, 0.0], mu=1.0)
+    net = build_network(p)
+    w, _ = resolve_width(net, 100.0, None)
+    sol = fm.forces_from_file(net, mu=p.mu)
+    applied = np.array([0.5, 1.0, 0.0])
+    c = compare_stress(sol, make_kernel("gaussian", w), lambda q: np.tile(applied, (len(q), 1)),
+                       rectangle([0.0, 0.0, 24.0, 24.0]), samples=30)
+    bands = [b["sigma_l2_rel"] for b in c["by_distance_from_boundary"]]
+    raw = [b["sigma_l2_rel"] for b in c["untreated"]["by_distance_from_boundary"]]
+    print("dense fair bands", np.round(bands, 3), "untreated", np.round(raw, 3),
+          "grain mean", np.round(c["mean_discrete"], 3))
+    assert len(bands) >= 3 and c["by_distance_from_boundary"][0]["from_widths"] == 0.0
+    assert bands[0] <= 1.2 * bands[-1]
+    assert raw[0] > 1.5 * raw[-1]
+    np.testing.assert_allclose(c["mean_discrete"], applied, atol=0.02)

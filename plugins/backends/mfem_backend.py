@@ -395,7 +395,7 @@ def solve_condensed(disc, Mv, Av, Lv, fvec, bvec, g_b, params: MFEMParams):
     w[bub] = Wc + (Ww @ ws)[:, :, 0]
     psi[bub] = Pc + (Pw @ ws + Pp @ ps)[:, :, 0]
     residual = full_residual(disc, Mv, Av, Lv, fvec, bvec, w, psi)
-    if residual > params.residual_tol:
+    if not residual <= params.residual_tol:   # NaN (an overflow) fails too
         raise SolverError(f"mfem: the condensed solve left a relative residual {residual:.3g} "
                           f"in the full system, above residual_tol = {params.residual_tol:g}")
     info["condensed_unknowns"] = int(n)

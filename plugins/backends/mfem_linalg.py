@@ -142,7 +142,7 @@ def linear_solve(K, b: np.ndarray, params) -> tuple[np.ndarray, float, dict]:
             raise SolverError(msg + "; set allow_ill_conditioned = true to accept it")
         info.setdefault("warnings", []).append(msg)
     residual = float(np.linalg.norm(K @ x - b) / max(np.linalg.norm(b), 1e-300))
-    if not np.all(np.isfinite(x)) or residual > params.residual_tol:
+    if not np.all(np.isfinite(x)) or not residual <= params.residual_tol:  # NaN fails too
         raise SolverError(f"mfem: the linear solve did not converge: relative residual "
                           f"{residual:.3g} exceeds residual_tol = {params.residual_tol:g} "
                           f"({params.linear_solver} solver, {K.shape[0]} unknowns)")

@@ -22,11 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum.fabric import FabricField, eigenvalues
+from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
 from workbench.geometry.domain import Domain
 
-__all__ = ["Classification", "classify", "definite_everywhere", "sample_points",
+__all__ = ["Classification", "classify", "definite_everywhere", "boundary_definiteness",
+           "sample_points",
            "sample_grid", "with_behaviour", "largest_generalised_eigenvalue",
            "DEFINITE_TOLERANCE"]
 
@@ -107,10 +108,12 @@ def _maps(domain: Domain, samples: int, arrays: dict[str, np.ndarray]) -> dict:
 
 def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.05,
              coarse_graining_scale: float | None = None, samples: int = 80,
-             tolerance: float = DEFINITE_TOLERANCE, maps: bool = True) -> Classification:
-    """Type and prediction (no behaviour yet: see with_behaviour)."""
+             tolerance: float = DEFINITE_TOLERANCE, maps: bool = True,
+             sample: FabricSample | None = None) -> Classification:
+    """Type and prediction (no behaviour yet: see with_behaviour). ``sample``: the fabric
+    at sample_points(domain, samples), when the caller has evaluated it already."""
     pts, _ = sample_points(domain, samples)
-    fs = fabric.evaluate(pts)
+    fs = fabric.evaluate(pts) if sample is None else sample
     kind, type_numbers, (ratio, code) = _type(fs.F, tolerance)
     L = domain.diameter
     lcg = fabric.coarse_graining_scale if coarse_graining_scale is None else coarse_graining_scale
@@ -131,9 +134,24 @@ def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.0
     return decide(numbers)
 
 
+def boundary_definiteness(F: np.ndarray, points: np.ndarray,
+                          tol: float = DEFINITE_TOLERANCE) -> dict | None:
+    """Where F (at points of the boundary, which the cell centres of the verdict's grid do
+    not reach) is not definite by the type test: its type there, the point of the smallest
+    λmin/λmax and that ratio; None where it is definite at every point."""
+    kind, numbers, (ratio, _) = _type(F, tol)
+    if kind == "elliptic":
+        return None
+    x, y = points[int(np.argmin(ratio))]
+    return {"type": kind, "point": [float(x), float(y)],
+            "min_eigenvalue_ratio": numbers["min_eigenvalue_ratio"]}
+
+
 def definite_everywhere(classification: Classification) -> bool:
-    """The type is elliptic: what the solver accepts."""
-    return classification.numbers["type"] == "elliptic"
+    """The type is elliptic, and F is definite on the boundary too when it was sampled there
+    (``principal_symbol.boundary``): what the solver accepts."""
+    return classification.numbers["type"] == "elliptic" and \
+        not classification.numbers["principal_symbol"].get("boundary")
 
 
 def _type_reason(ps: dict) -> str:
