@@ -18,6 +18,8 @@ def _clean(obj):
     if isinstance(obj, dict):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
+        if all(type(v) is float or v is None for v in obj):   # long maps: no call per item
+            return [v if v is not None and math.isfinite(v) else None for v in obj]
         return [_clean(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _clean(obj.tolist())

@@ -24,11 +24,9 @@ The packing carries these forces (like a DEM result), so [discrete] uses them ("
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
 
 from workbench import Context, PackingSource, Params, hookimpl
 from workbench.errors import PackingError
-from workbench.grains import forces as fm
 from workbench.grains.boundary_contacts import uniform_tractions, wall_boundary
 from workbench.grains.network import build_network
 from workbench.grains.packing import Packing, Wall
@@ -152,7 +150,10 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
                       seed: int):
     """A vertex of {equilibrated forces in the Coulomb cone, walls loaded by windows}: the
     (grain-grain, wall) contact masks that carry force and the forces on the first grain."""
+    import scipy.sparse as sps
     from scipy.optimize import linprog
+
+    from workbench.grains import forces as fm
 
     net = build_network(packing)
     system = net.active.copy()

@@ -55,9 +55,12 @@ def fabric_gradient(fabric: FabricField, points: np.ndarray, step: float) -> np.
 def _forms(F, D, G, theta):
     """a, b, c of the module docstring at directions theta (T,), per point: (N, T) each."""
     k = np.stack([np.cos(theta), np.sin(theta)], 1)                  # (T, 2)
-    a = np.einsum("ti,nij,tj->nt", k, F, k)
-    c = np.einsum("ti,nij,tj->nt", k, D, k)
-    b = np.einsum("tm,ti,tj,nmij->nt", k, k, k, G)
+    kk = np.einsum("ti,tj->tij", k, k).reshape(len(k), 4)
+    kkk = np.einsum("tm,ti,tj->tmij", k, k, k).reshape(len(k), 8)
+    # contractions over the tensor indices as matrix products (BLAS)
+    a = F.reshape(len(F), 4) @ kk.T
+    c = D.reshape(len(D), 4) @ kk.T
+    b = G.reshape(len(G), 8) @ kkk.T
     return a, b, c
 
 
@@ -84,7 +87,9 @@ def wavenumbers(fs: FabricSample, G: np.ndarray) -> dict[str, np.ndarray]:
     # b bracketed between neighbouring grid directions
     scale = np.maximum(k0, 1e-300)[:, None] * a
     flat = np.abs(2 * b) <= NO_GRADIENT * scale
-    k2 = np.where(flat & (c > 0), c / a, 0.0).max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ca = c / a
+    k2 = np.where(flat & (c > 0), ca, 0.0).max(axis=1)
     sign_change = (np.sign(b[:, :-1]) * np.sign(b[:, 1:]) < 0)
     pi_, ti = np.nonzero(sign_change)
     if len(pi_):
@@ -100,7 +105,7 @@ def wavenumbers(fs: FabricSample, G: np.ndarray) -> dict[str, np.ndarray]:
         np.maximum.at(k2, pi_, np.where(cr > 0, cr / ar, 0.0))
     k = np.sqrt(k2)
     # the gradient term's weight at the paper's direction (the eigenvector of the pencil)
-    w0 = np.argmax(np.where(a > 0, c / a, -np.inf), axis=1)
+    w0 = np.argmax(np.where(a > 0, ca, -np.inf), axis=1)
     rows = np.arange(len(F))
     weight = np.where(k0 > 0, 2 * np.abs(b[rows, w0]) / (np.maximum(k0, 1e-300) * a[rows, w0]),
                       0.0)

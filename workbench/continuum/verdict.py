@@ -100,8 +100,12 @@ def _maps(domain: Domain, samples: int, arrays: dict[str, np.ndarray]) -> dict:
     for name, v in arrays.items():
         full = np.full(inside.size, np.nan)
         full[inside] = v
-        out[name] = [None if not np.isfinite(t) else (int(t) if name.endswith(("region",
-                     "type_code")) else float(t)) for t in full]
+        finite = np.isfinite(full)
+        values = (np.where(finite, full, 0).astype(int) if name.endswith(("region", "type_code"))
+                  else full).tolist()
+        for i in np.flatnonzero(~finite):   # outside Ω (and non-finite values): null
+            values[i] = None
+        out[name] = values
     return out
 
 

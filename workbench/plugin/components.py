@@ -41,7 +41,8 @@ def _type_name(annotation) -> str:
 class Params(BaseModel):
     """Base of component parameter schemas: strict types, finite floats, no unknown keys."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False,
+                              defer_build=True)
 
 
 class NoParams(Params):

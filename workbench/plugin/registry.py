@@ -119,13 +119,26 @@ def make_plugin_manager() -> pluggy.PluginManager:
     return pm
 
 
+def _distribution_label(dist: metadata.Distribution | None, seen: dict[int, str]) -> str:
+    """"name version" of a distribution, its metadata file parsed once per distribution
+    (``dist.name`` and ``dist.version`` parse it again on every access)."""
+    if dist is None:
+        return "unknown distribution"
+    if id(dist) not in seen:
+        md = getattr(dist, "metadata", None)
+        seen[id(dist)] = (f"{md['Name']} {md['Version']}" if md is not None
+                          else f"{dist.name} {dist.version}")
+    return seen[id(dist)]
+
+
 def load_entry_points(pm: pluggy.PluginManager) -> tuple[dict[int, str], list[LoadFailure]]:
     """Register every ``stressgeo`` entry point; one that fails to import is skipped and
     reported. Returns each plugin's distribution (by id) and the failures."""
     origin: dict[int, str] = {}
     failures: list[LoadFailure] = []
+    labels: dict[int, str] = {}
     for ep in sorted(metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
-        dist = f"{ep.dist.name} {ep.dist.version}" if ep.dist else "unknown distribution"
+        dist = _distribution_label(ep.dist, labels)
         if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
             continue
         try:

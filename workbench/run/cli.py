@@ -142,7 +142,10 @@ def _sub(sub, name: str, help: str) -> argparse.ArgumentParser:
     return p
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line; ``command`` given (the subcommand about to run), the arguments of
+    the other subcommands whose definitions import modules of their own (sweep, bench)
+    are left out, so that `stressgeo run` does not import them."""
     from workbench import __version__
 
     p = argparse.ArgumentParser(
@@ -169,21 +172,29 @@ def build_parser() -> argparse.ArgumentParser:
     pl = _sub(sub, "plugins", "list every installed component")
     pl.add_argument("--json", action="store_true", help="machine-readable listing")
     pl.set_defaults(func=_cmd_plugins)
-    from workbench.study.command import add_arguments as add_sweep_arguments
+    sw = _sub(sub, "sweep", "run a sweep file (a base case plus axes) and tabulate its cases")
+    if command in (None, "sweep"):
+        from workbench.study.command import add_arguments as add_sweep_arguments
 
-    add_sweep_arguments(_sub(sub, "sweep", "run a sweep file (a base case plus axes) and "
-                                           "tabulate its cases"))
-    from stressgeo_plugins.bench.cli import add_arguments as add_bench_arguments
-
+        add_sweep_arguments(sw)
     b = _sub(sub, "bench", "benchmark every backend and the peers on the manufactured "
                            "problems (tables, CSV, JSON, charts)")
-    add_bench_arguments(b)
+    if command in (None, "bench"):
+        from stressgeo_plugins.bench.cli import add_arguments as add_bench_arguments
+
+        add_bench_arguments(b)
     b.set_defaults(func=_cmd_bench)
     return p
 
 
+def _command(argv: list[str]) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(_command(argv)).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
         return args.func(args)
