@@ -43,7 +43,7 @@ def measure(c: dict, repeat: int = 3) -> dict:
     loaded = load_case(c)
     for _ in range(repeat):
         t0 = time.perf_counter()
-        res = run_case(loaded, write=False)
+        res = run_case(loaded, write=False, cache=False)   # timed: nothing reused
         wall = time.perf_counter() - t0
         if not res.ok:
             raise SystemExit(f"benchmark case failed: {res.error}")

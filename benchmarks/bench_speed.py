@@ -11,6 +11,15 @@ Prints
    second run, for a synthetic packing with the loop fabric and for the manufactured case
    (both orders: mfem's error evaluation, outside the solve, is itself a second or so).
 
+4. reuse inside the solve: the fd factorisation when only the loads change (same process),
+   the mfem mesh when only the loads change (a new process, the mesh read from disk), and
+   what storing an LU factorisation on disk would give (factorising again against reading
+   L, U and the permutations back and solving by sparse triangular substitution).
+
+The whole-process runs remove PYTHONDONTWRITEBYTECODE from their environment, so that, as in
+a plain Python, the warm-up run leaves the project's bytecode cached (without it every run
+compiles about 0.5 MB of project source first).
+
 Run: .venv/bin/python benchmarks/bench_speed.py
 """
 
@@ -71,7 +80,7 @@ def _child(code: str, env: dict) -> tuple[float, float, str]:
 
 def small_fd_run(runs: int = 5) -> dict:
     """Whole-process figures of `stressgeo run` on the small fd case."""
-    env = {**os.environ}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as out:
         code = ("import sys; from workbench.run.cli import main; "
                 f"rc = main(['run', 'cases/uniform-compression.toml', '--out', {out!r}, "
@@ -135,6 +144,105 @@ def backend_change(text: str, backends=("fd", "mfem")) -> dict:
             "ratio": second["outside_solve_s"] / first["outside_solve_s"]}
 
 
+def factor_reuse() -> dict:
+    """The fd solve of aniso-mms, then the same case with other boundary values (the same
+    matrix) in the same process: solve-stage seconds, the factorisation reused or not."""
+    code = """
+import json, time, tomllib, copy
+from workbench import load_case, run_case
+raw = tomllib.loads(open("cases/aniso-mms.toml").read())
+raw["output"] = {"formats": ["json"]}
+other = copy.deepcopy(raw)
+other["loading"]["psi"] = "exp(0.5*x)*sin(y) + x*y**2"
+out = []
+for cache in (False, True):
+    a = run_case(load_case(copy.deepcopy(raw)), write=False, cache=cache)
+    b = run_case(load_case(copy.deepcopy(other)), write=False, cache=cache)
+    out.append([a.stages["solve"], b.stages["solve"], b.extra.get("reused_stages", []),
+                b.errors["sigma_l2_rel"]])
+print(json.dumps(out))
+"""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "STRESSGEO_CACHE_DIR": str(Path(tmp) / "cache")}
+        _, _, text = _child(code, env)
+    (a0, b0, _, e0), (a1, b1, reused, e1) = json.loads(text.strip().splitlines()[-1])
+    return {"no_cache": [a0, b0], "cache": [a1, b1], "reused": reused,
+            "same_error": e0 == e1}
+
+
+def mesh_reuse() -> dict:
+    """mfem (h = 0.05, p = 3) on aniso-mms twice, each in a new process sharing one on-disk
+    cache, the second with other boundary values: the mesh seconds of each, and what the
+    second read from disk."""
+    text = mms_case_text().replace('backend = "BACKEND"\nh = 0.02',
+                                   'backend = "mfem"\nh = 0.05\norder = 3')
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "STRESSGEO_CACHE_DIR": str(Path(tmp) / "cache")}
+        for k, psi in enumerate(("exp(0.5*x)*cos(y) + x**2*y", "exp(0.5*x)*sin(y) + x*y**2")):
+            case = Path(tmp) / f"m{k}.toml"
+            case.write_text(text.replace('psi = "exp(0.5*x)*cos(y) + x**2*y"', f'psi = "{psi}"'))
+            code = ("import json; from workbench import run_case; "
+                    f"r = run_case({str(case)!r}, write=False); assert r.ok, r.error; "
+                    "print(json.dumps([r.solution.info['mesh_seconds'], "
+                    "r.extra.get('cached_on_disk', [])]))")
+            _, _, out = _child(code, env)
+            rows.append(json.loads(out.strip().splitlines()[-1]))
+    return {"mesh_s": [rows[0][0], rows[1][0]], "from_disk": rows[1][1]}
+
+
+def factor_storage(hs=(0.02, 0.01)) -> list[dict]:
+    """Per fd grid of aniso-mms: seconds to factorise, the size of L, U and the permutations
+    pickled, and seconds to read them back and solve by sparse triangular substitution."""
+    import pickle
+
+    import numpy as np
+    import scipy.sparse.linalg as spla
+    from stressgeo_plugins.backends import fd
+
+    from workbench import load_case
+    from workbench.run import stages
+    from workbench.run.runner import Runner
+
+    case = load_case(ROOT / "cases" / "aniso-mms.toml")
+    r = Runner(case, cache=False)
+    dom = case.domain()
+    fab = stages.estimate_fabric(case, r.registry, r.context)
+    problem = stages.build_problem(r.loads, dom, fab, r.loads.boundary(dom))
+    rows = []
+    seen = {}
+
+    def spy(A, **kw):
+        seen["A"] = A
+        return spla.splu(A, **kw)
+
+    for h in hs:
+        orig, fd.splu = fd.splu, spy
+        try:
+            fd.FiniteDifferenceBackend().solve(problem, fd.FDParams(h=h))
+        finally:
+            fd.splu = orig
+        A = seen["A"]
+        b = np.random.default_rng(0).normal(size=A.shape[0])
+        t0 = time.perf_counter()
+        lu = spla.splu(A)
+        x = lu.solve(b)
+        refactor = time.perf_counter() - t0
+        blob = pickle.dumps((lu.L.tocsr(), lu.U.tocsr(), lu.perm_r, lu.perm_c), protocol=5)
+        t0 = time.perf_counter()
+        L, U, pr, pc = pickle.loads(blob)
+        y = np.empty_like(b)
+        y[pr] = b           # Pr A Pc = L U
+        z = spla.spsolve_triangular(U, spla.spsolve_triangular(L, y, lower=True,
+                                                                unit_diagonal=True),
+                                    lower=False)
+        stored = time.perf_counter() - t0
+        rows.append({"h": h, "unknowns": A.shape[0], "factorise_s": refactor,
+                     "stored_mb": len(blob) / 1e6, "read_and_substitute_s": stored,
+                     "same": float(np.abs(z[pc] - x).max() / np.abs(x).max())})
+    return rows
+
+
 def mms_case_text() -> str:
     text = (ROOT / "cases" / "aniso-mms.toml").read_text()
     text = text.replace('backend = "fd"', 'backend = "BACKEND"')
@@ -160,6 +268,22 @@ def main() -> dict:
               f"{s['outside_solve_s']:.3f} s = {100 * b['ratio']:.1f} % "
               f"(from disk: {', '.join(s['from_disk']) or 'nothing'})")
         out[label] = b
+    fr = factor_reuse()
+    print(f"fd aniso-mms, then other boundary values in the same process: solve stage "
+          f"{fr['no_cache'][0]:.3f} s then {fr['no_cache'][1]:.3f} s without the cache, "
+          f"{fr['cache'][0]:.3f} s then {fr['cache'][1]:.3f} s with it (reused: "
+          f"{', '.join(fr['reused'])}; same error: {fr['same_error']})")
+    mr = mesh_reuse()
+    print(f"mfem aniso-mms (h = 0.05, p = 3), then other boundary values in a new process: mesh "
+          f"{mr['mesh_s'][0]:.3f} s, then {mr['mesh_s'][1]:.4f} s (from disk: "
+          f"{', '.join(mr['from_disk'])})")
+    fs = factor_storage()
+    for row in fs:
+        print(f"fd factors on disk? {row['unknowns']} unknowns: factorise and solve "
+              f"{row['factorise_s']:.3f} s; L, U, permutations {row['stored_mb']:.0f} MB, "
+              f"read back and substituted {row['read_and_substitute_s']:.3f} s "
+              f"(relative difference {row['same']:.1e})")
+    out.update(factor_reuse=fr, mesh_reuse=mr, factor_storage=fs)
     return out
 
 
@@ -170,13 +294,22 @@ if __name__ == "__main__":
 @pytest.mark.slow
 def test_speed_claims():
     r = main()
-    # CPU, not wall: on a shared machine wall time measures the other tenants. The run took
-    # 1.3 s of CPU before the light imports; the 0.6 s goal is not reached on this machine
-    assert r["small_fd"]["cpu_s"] < 0.9
+    # CPU, not wall: on a shared machine wall time measures the other tenants (the README
+    # gives both); the run took 1.3 s of CPU before the light imports, 0.67 s before the
+    # last round, about 0.6 s now
+    assert r["small_fd"]["cpu_s"] < 0.8
     assert "sympy" not in r["small_fd"]["heavy_modules"]
     assert r["symbolic"]["again_s"] < 0.2 * r["symbolic"]["first_s"]
     assert r["packing (synthetic 80x80, loop fabric)"]["ratio"] < 0.2
     assert r["manufactured (aniso-mms), mfem first"]["ratio"] < 0.2
-    # nothing symbolic is redone: the second run does not even import sympy
+    # nothing symbolic is redone, validation included: the second run does not even
+    # import sympy. (Its ratio stays above 20 %: mfem's own error evaluation, README.)
     assert r["manufactured (aniso-mms)"]["second"]["from_disk"] == [
-        "loading", "fabric", "verdict", "fabric summary", "problem"]
+        "validation", "loading", "fabric", "verdict", "fabric summary", "problem"]
+    fr = r["factor_reuse"]
+    assert fr["reused"][-1] == "factorisation" and fr["same_error"]
+    assert fr["cache"][1] < 0.7 * fr["no_cache"][1]
+    mr = r["mesh_reuse"]
+    assert "mesh" in mr["from_disk"] and mr["mesh_s"][1] < 0.2 * mr["mesh_s"][0]
+    for row in r["factor_storage"]:
+        assert row["same"] < 1e-8

@@ -18,8 +18,9 @@ def test_packing_and_fabric_are_reused_until_an_input_changes(tmp_path):
     first = run_case(tmp_path / "c.toml", write=False)
     assert first.ok and "reused_stages" not in first.extra
     again = run_case(tmp_path / "c.toml", write=False)
+    # ... and inside the solve, the factorisation of the unchanged matrix
     assert again.extra["reused_stages"] == ["packing", "fabric", "loading", "verdict",
-                                            "fabric summary", "problem"]
+                                            "fabric summary", "problem", "factorisation"]
     assert again.fabric is first.fabric
     # a changed fabric key re-estimates the fabric but keeps the packing
     case = load_case(tmp_path / "c.toml")
@@ -30,4 +31,6 @@ def test_packing_and_fabric_are_reused_until_an_input_changes(tmp_path):
     atoms = tmp_path / "pack2d.atoms"
     atoms.write_text(atoms.read_text().replace("35000", "35001", 1))
     edited = run_case(tmp_path / "c.toml", write=False)
-    assert "reused_stages" not in edited.extra
+    # (the edit leaves the grains as they were, so the solve's matrix is the same: its
+    # factorisation, keyed by the matrix itself, is the one thing reused)
+    assert edited.extra.get("reused_stages", []) in ([], ["factorisation"])

@@ -82,7 +82,7 @@ def test_cli_no_cache(tmp_path, cache_in):
     assert _entries(cache_in)   # the constant fabric, verdict and summary
     subprocess.run(run, check=True, capture_output=True, env=env)
     report = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert report["cached_on_disk"] == ["fabric", "verdict", "fabric summary"]
+    assert report["cached_on_disk"] == ["validation", "fabric", "verdict", "fabric summary"]
 
 
 @pytest.mark.parametrize("damage", ["truncate", "flip", "garbage"])

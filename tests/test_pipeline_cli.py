@@ -36,7 +36,7 @@ def test_json_only_run_never_imports_heavy_libraries(tmp_path):
 def test_verdict_only_case_stops_after_verdict(tmp_path):
     assert main(["run", str(CASES / "verdict-homogeneous.toml"), "--out", str(tmp_path)]) == 0
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert set(rep["stages"]) == {"domain", "fabric", "verdict", "fabric summary"}
+    assert set(rep["stages"]) == {"validate", "domain", "fabric", "verdict", "fabric summary"}
     assert rep["verdict"] == "elliptic" and "solver" not in rep
 
 

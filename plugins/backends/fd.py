@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
@@ -20,6 +19,7 @@ from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
 from workbench.errors import FabricError, SolverError
+from workbench.run.factors import splu
 
 # one-sided 4th-order first derivative weights on 5 points
 ONE_SIDED = np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0
@@ -202,7 +202,7 @@ class FiniteDifferenceBackend(Backend):
         if A.shape[0] != A.shape[1]:  # pragma: no cover - a bug, not a user error
             raise SolverError(f"fd: system is {A.shape[0]}×{A.shape[1]}, expected square")
         try:
-            lu = spla.splu(A)
+            lu = splu(A)   # the same factors again when only the loads changed
         except RuntimeError as exc:
             raise SolverError(f"fd: the sparse LU factorisation failed ({exc})") from None
         x = lu.solve(b)

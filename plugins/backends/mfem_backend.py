@@ -357,11 +357,13 @@ def _linear_solve(K, b: np.ndarray, params: MFEMParams) -> tuple[np.ndarray, flo
     """Sparse LU (COLAMD column ordering) or ILU-preconditioned GMRES; residual checked."""
     import scipy.sparse.linalg as spla
 
+    from workbench.run.factors import splu
+
     t0 = time.perf_counter()
     info: dict = {"nnz": int(K.nnz)}
     if params.linear_solver == "direct":
         try:
-            lu = spla.splu(K, permc_spec="COLAMD")
+            lu = splu(K, permc_spec="COLAMD")   # reused when only the loads changed
         except RuntimeError as exc:
             raise SolverError(f"mfem: the sparse LU factorisation failed ({exc}); the system "
                               f"({K.shape[0]} unknowns) is singular") from None

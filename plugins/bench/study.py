@@ -77,7 +77,7 @@ def _workbench_point(problem: BenchProblem, backend: str, order: int, n: int) ->
     else:
         solver = {"h": 1.0 / n}
     case = load_case(problem.case(backend, **solver))
-    res = run_case(case, write=False)
+    res = run_case(case, write=False, cache=False)   # timed: no mesh or factors reused
     if not res.ok:
         raise RuntimeError(f"{problem.name} {backend} p={order} n={n}: {res.error}")
     info = res.solution.info

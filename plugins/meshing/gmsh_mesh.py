@@ -62,6 +62,41 @@ class GmshMesher:
 
     # -- context -----------------------------------------------------------------------------
     def __enter__(self) -> GmshMesher:
+        from workbench.run.cache import reusable
+
+        key = self._cache_key()
+        if key is None:
+            self.mesh = self._open_and_build()
+        else:   # gmsh stays closed when the mesh is reused: projection reads the domain
+            self.mesh = reusable("mesh", key, self._open_and_build)
+        return self
+
+    def _cache_key(self) -> str | None:
+        """The mesh's key in the stage cache: the domain's geometry (a mesh file by its bytes),
+        the mesh options, gmsh's version and this module's code. None for a ``.geo`` domain,
+        whose boundary projection needs gmsh's CAD model open, and for a gmsh of unknown
+        version."""
+        from importlib.metadata import PackageNotFoundError, version
+
+        from workbench.run.cache import code_fingerprint, content_key
+
+        d = self.domain
+        file = d.params.get("file") if d.shape == "file" else None
+        if file is not None and Path(file).suffix.lower() == ".geo":
+            return None
+        try:
+            gmsh_version = version("gmsh")
+        except PackageNotFoundError:   # a gmsh without package metadata: no known version
+            return None
+        spec = {"shape": d.shape, "file": str(file) if file is not None else None,
+                "loops": repr(d.loops), "holes": repr(d.holes), "h": self.h,
+                "refine": self.refine, "refine_h": self.refine_h,
+                "refine_grade": self.refine_grade, "structured": self.structured}
+        return content_key("mesh", spec, base_dir=Path.cwd(),
+                           versions=(code_fingerprint("workbench", __name__), gmsh_version))
+
+    def _open_and_build(self) -> LinearMesh:
+        """Mesh with gmsh (kept open until the block ends, for CAD projection)."""
         import gmsh
 
         self._gmsh = gmsh
@@ -70,11 +105,10 @@ class GmshMesher:
         gmsh.initialize(readConfigFiles=False)
         gmsh.option.setNumber("General.Terminal", 0)
         try:
-            self.mesh = self._build()
+            return self._build()
         except Exception:
             gmsh.finalize()
             raise
-        return self
 
     def __exit__(self, *exc) -> None:
         if self._gmsh is not None and self._gmsh.isInitialized():

@@ -25,6 +25,9 @@ import pickle
 import sys
 import tempfile
 from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -211,3 +214,38 @@ class StageCache:
 
 #: the cache the pipeline uses (``stage_cache.clear()`` to drop it)
 stage_cache = StageCache()
+
+#: told (stage, "memory" or "disk") of each result reused inside a run; None: no reuse
+_RECORDER: ContextVar[Callable[[str, str], None] | None] = ContextVar("stressgeo_reuse",
+                                                                      default=None)
+
+
+@contextmanager
+def reuse(record: Callable[[str, str], None]) -> Iterator[None]:
+    """Within this block (a cached run), components may reuse their own intermediate results
+    (meshes, factorisations) through :func:`reusable`; ``record`` is told of each reuse.
+    Outside it (``--no-cache``, a backend called directly, a benchmark) nothing is reused."""
+    token = _RECORDER.set(record)
+    try:
+        yield
+    finally:
+        _RECORDER.reset(token)
+
+
+def reusing() -> Callable[[str, str], None] | None:
+    """The current run's reuse recorder, or None when nothing may be reused."""
+    return _RECORDER.get()
+
+
+def reusable(stage: str, key: str, make: Callable[[], Any], disk: bool = True) -> Any:
+    """make() or, inside :func:`reuse`, the result stored under key (memory, then disk)."""
+    record = _RECORDER.get()
+    if record is None:
+        return make()
+    hit, where = stage_cache.get(key, disk=disk)
+    if hit is not None:
+        record(stage, where)
+        return hit
+    value = make()
+    stage_cache.put(key, value, disk=disk)
+    return value

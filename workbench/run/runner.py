@@ -14,7 +14,7 @@ import copy
 import json
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +29,7 @@ from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
 from workbench.run.behaviour import Behaviour
-from workbench.run.cache import code_fingerprint, content_key, stage_cache
+from workbench.run.cache import code_fingerprint, content_key, reuse, stage_cache
 from workbench.run.failures import failure_fields
 from workbench.run.loads import case_loads
 from workbench.run.outputs import StagedOutput, atomic_write_text, check_output_dir
@@ -57,6 +57,7 @@ class Runner:
         self.cache = cache              # False: no stage cache, in memory or on disk
         self.reused: list[str] = []     # stages whose result came from the cache
         self.from_disk: list[str] = []  # ... of those, the ones read from disk
+        self._before: dict[str, float] = {}   # seconds of what ran before run(): validation
 
     def _versions(self, kinds: tuple[str, ...]) -> tuple:
         """What computes a cached stage: the core's code, and the distribution (name,
@@ -83,13 +84,17 @@ class Runner:
                           base_dir=self.case.base_dir, versions=self._versions(kinds))
         hit, where = stage_cache.get(key)
         if hit is not None:
-            self.reused.append(stage)
-            if where == "disk":
-                self.from_disk.append(stage)
+            self._record(stage, where)
             return hit
         value = make()
         stage_cache.put(key, value)
         return value
+
+    def _record(self, stage: str, where: str) -> None:
+        """A result reused from the cache ("memory" or "disk")."""
+        self.reused.append(stage)
+        if where == "disk":
+            self.from_disk.append(stage)
 
     def _packing(self):
         return self._cached("packing", ("packing",),
@@ -109,9 +114,21 @@ class Runner:
         finally:
             result.stages[name] = round(time.perf_counter() - t0, 6)
 
+    def validate(self, out: str | Path | None = None, write: bool = True) -> None:
+        """validate_case, timed as the run's first stage ("validate"). In a cached run, the
+        checks of the formulas' values that passed before with the same inputs are not
+        repeated (their symbolic derivatives are the costly part of a manufactured case)."""
+        if self.on_stage is not None:
+            self.on_stage("validate")
+        t0 = time.perf_counter()
+        with reuse(self._record) if self.cache else nullcontext():
+            validate_case(self.case, self.registry, out=out, write=write)
+        self._before["validate"] = round(time.perf_counter() - t0, 6)
+
     def run(self, out: str | Path | None = None, write: bool = True) -> RunResult:
         case = self.case
         result = RunResult(case=case, domain=None)
+        result.stages.update(self._before)
         outdir = case.output_dir(out)
         if write:
             try:
@@ -120,13 +137,14 @@ class Runner:
                 result.fail(exc, "output")
                 return result  # nowhere to write a report: the error alone says why
         try:
-            self._run(result)
+            with reuse(self._record) if self.cache else nullcontext():
+                self._run(result)
         except Exception as exc:  # every failure is reported, with its stage
             result.fail(exc, "setup")
         if self.reused:
-            result.extra["reused_stages"] = list(self.reused)
+            result.extra["reused_stages"] = list(dict.fromkeys(self.reused))   # once each
         if self.from_disk:
-            result.extra["cached_on_disk"] = list(self.from_disk)
+            result.extra["cached_on_disk"] = list(dict.fromkeys(self.from_disk))
         if write:
             self.write_reports(result, outdir)
         return result
@@ -284,5 +302,6 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
     ``cache``: reuse unchanged stages of earlier runs (in memory and on disk)."""
     if not isinstance(case, Case):
         case = load_case(case)
-    validate_case(case, out=out, write=write)
-    return Runner(case, on_stage=on_stage, cache=cache).run(out=out, write=write)
+    runner = Runner(case, on_stage=on_stage, cache=cache)
+    runner.validate(out=out, write=write)
+    return runner.run(out=out, write=write)

@@ -46,7 +46,7 @@ def _validate(case: Case, registry: Registry, out, write: bool) -> None:
         domain = _domain(case)
         if domain is not None:
             _solve_size(case, registry, domain)
-            _formula_values(case, registry, domain)
+            _formula_values_once(case, registry, domain)
     _packing_size(case, registry)
     _loads_balance(case, registry)
 
@@ -87,6 +87,20 @@ def _packing_size(case: Case, registry: Registry) -> None:
     if spec is not None:
         check_packing_size(registry.get("packing", spec.source)(), case.params["packing"],
                            case.file)
+
+
+def _formula_values_once(case: Case, registry: Registry, domain) -> None:
+    """_formula_values; inside a cached run (workbench.run.cache.reuse) not repeated for
+    sections and code that passed before."""
+    from workbench.run.cache import code_fingerprint, content_key, reusable
+
+    entry = registry.entries["fabric"].get(case.model.fabric.estimator)
+    versions = (code_fingerprint("workbench"),
+                code_fingerprint(entry.component.__module__) if entry else None)
+    key = content_key("validation", *[case.raw.get(s) or {} for s in
+                                      ("packing", "fabric", "domain", "loading", "probe")],
+                      base_dir=case.base_dir, versions=versions)
+    reusable("validation", key, lambda: _formula_values(case, registry, domain) or True)
 
 
 def _formula_values(case: Case, registry: Registry, domain) -> None:
