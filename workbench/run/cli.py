@@ -1,5 +1,5 @@
-"""`stressgeo`: run, check, report and list cases and plugins, and run sweeps. A thin shell
-over the Python API.
+"""`stressgeo`: run, check, report and list cases and plugins, and run sweeps; plugins add
+commands of their own (`stressgeo bench` is one). A thin shell over the Python API.
 
 Exit status: 0 when the run (or check) succeeded, 2 for a problem with an input (case file,
 packing or domain file, output folder), 1 for a failed computation. Errors are one line on
@@ -110,20 +110,14 @@ def _cmd_report(args) -> int:
     return 0
 
 
-def _cmd_bench(args) -> int:
-    from stressgeo_plugins.bench.cli import run
-
-    return run(args)
-
-
 EXAMPLES = {
     "run": "example:\n  stressgeo run cases/demo.toml --out out/demo",
     "check": "example:\n  stressgeo check cases/aniso-mms.toml",
     "report": "example:\n  stressgeo report out",
     "plugins": "example:\n  stressgeo plugins --json > plugins.json",
     "sweep": "example:\n  stressgeo sweep cases/sweeps/stripes.sweep.toml --workers 2",
-    "bench": "example:\n  stressgeo bench --quick --out out/bench",
 }
+BUILTIN = (*EXAMPLES, "--version")   # these never need the plugins' commands
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -135,22 +129,35 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="also print each stage's seconds")
 
 
-def _sub(sub, name: str, help: str) -> argparse.ArgumentParser:
-    p = sub.add_parser(name, help=help, description=help, epilog=EXAMPLES.get(name),
+def _sub(sub, name: str, help: str, example: str | None = None) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help=help, description=help,
+                       epilog=EXAMPLES.get(name, example and f"example:\n  {example}"),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
     return p
 
 
-def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The command line; ``command`` given (the subcommand about to run), the arguments of
-    the other subcommands whose definitions import modules of their own (sweep, bench)
-    are left out, so that `stressgeo run` does not import them."""
+def plugin_commands() -> list:
+    """The installed plugins' commands whose names do not shadow a built-in one."""
+    from workbench.plugin.registry import default_registry
+
+    reg = default_registry()
+    return [reg.get("command", name) for name in reg.names("command") if name not in EXAMPLES]
+
+
+def build_parser(commands: list | None = None, command: str | None = None
+                 ) -> argparse.ArgumentParser:
+    """The command line: the built-in commands, then ``commands`` (plugin Command classes;
+    default: every installed one). ``command`` given (the built-in command about to run),
+    the sweep arguments, which import the study package, are defined only for `sweep`."""
     from workbench import __version__
 
+    commands = plugin_commands() if commands is None else commands
+    examples = [e.split("\n", 1)[1] for e in EXAMPLES.values()]
+    examples += [f"  {c.example}" for c in commands if c.example]
     p = argparse.ArgumentParser(
         prog="stressgeo", description=__doc__,
-        epilog="examples:\n" + "\n".join(e.split("\n", 1)[1] for e in EXAMPLES.values()),
+        epilog="examples:\n" + "\n".join(examples),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"stressgeo {__version__}")
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -177,24 +184,30 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         from workbench.study.command import add_arguments as add_sweep_arguments
 
         add_sweep_arguments(sw)
-    b = _sub(sub, "bench", "benchmark every backend and the peers on the manufactured "
-                           "problems (tables, CSV, JSON, charts)")
-    if command in (None, "bench"):
-        from stressgeo_plugins.bench.cli import add_arguments as add_bench_arguments
-
-        add_bench_arguments(b)
-    b.set_defaults(func=_cmd_bench)
+    for cmd in commands:
+        cp = _sub(sub, cmd.name, cmd.description, cmd.example)
+        cmd.add_arguments(cp)
+        cp.set_defaults(func=lambda a, c=cmd: c().run(a))
     return p
-
-
-def _command(argv: list[str]) -> str | None:
-    """The subcommand named on the command line (the first word that is not an option)."""
-    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(_command(argv)).parse_args(argv)
+    # a built-in command does not load the plugins' commands (it loads only what it uses)
+    builtin = bool(argv) and argv[0] in BUILTIN
+    try:
+        commands = [] if builtin else plugin_commands()
+    except StressgeoError as exc:   # a plugin that breaks the registry: say so, in one line
+        _report_error(exc, "--debug" in argv)
+        return exc.exit_code
+    if argv and not builtin and not argv[0].startswith("-") and \
+            argv[0] not in {c.name for c in commands}:
+        known = ", ".join([*EXAMPLES, *(c.name for c in commands)])
+        print(f"error: unknown command {argv[0]!r} (commands: {known}); a plugin's command "
+              "appears once its distribution is installed (after an update that adds one: "
+              "pip install -e .)", file=sys.stderr)
+        return 2
+    args = build_parser(commands, argv[0] if builtin else None).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
         return args.func(args)
