@@ -11,7 +11,6 @@ The count is square; the non-symmetric system is solved with a sparse LU factori
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
@@ -62,6 +61,8 @@ class Grid:
 
 def stencil(rows_i, rows_j, terms, index, n_cols):
     """Sparse matrix whose row r applies Σ c ψ(i_r + di, j_r + dj) for (di, dj, c) in terms."""
+    import scipy.sparse as sps  # here, not at import: a run without an fd solve skips it
+
     n = len(rows_i)
     r = np.tile(np.arange(n), len(terms))
     c = np.concatenate([index(rows_i + di, rows_j + dj) for di, dj, _ in terms])
@@ -136,6 +137,8 @@ class FiniteDifferenceBackend(Backend):
         return (nx + 3) * (ny + 3)
 
     def solve(self, problem: Problem, params: FDParams) -> FDSolution:
+        import scipy.sparse as sps
+
         g = Grid(problem.domain.params["bounds"], params.h)
         nx, ny, E = g.nx, g.ny, g.size
         I, J = g.nodes()

@@ -1,4 +1,5 @@
-"""Reporter ``vtu``: solution.vtu (meshio) with ψ, σ and F as point data.
+"""Reporter ``vtu``: solution.vtu (VTK's XML format, read by ParaView and meshio) with ψ, σ
+and F as point data.
 
 Without a solve (verdict-only cases) the fabric alone is written on the verdict's sample grid.
 """
@@ -35,7 +36,7 @@ class VTUReporter(Reporter):
     description = "solution.vtu: psi, sigma_xx, sigma_yy, sigma_xy, Fxx, Fxy, Fyy (point data)"
 
     def write(self, result, outdir: Path, params) -> list[Path]:
-        import meshio
+        from .vtu_file import write_vtu
 
         data: dict[str, np.ndarray] = {}
         if result.solution is not None:
@@ -48,11 +49,8 @@ class VTUReporter(Reporter):
             pts, cells = _grid_mesh(result)
         if result.fabric is not None:
             data.update(result.fabric.evaluate(pts).components)
-        mesh = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), cells,
-                           point_data={k: np.ascontiguousarray(v, dtype=float)
-                                       for k, v in data.items()})
         path = Path(outdir) / "solution.vtu"
-        return [atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))]
+        return [atomic_write(path, lambda tmp: write_vtu(tmp, pts, cells, data))]
 
 
 @hookimpl

@@ -8,10 +8,14 @@ then solve by substitution instead of factorising again, and the solution is the
 last bit. Outside a cached run (``--no-cache``, a benchmark, a backend called directly) every
 call factorises.
 
-Not stored on disk: written out as L, U and the two permutations, the factors of the
-aniso-mms fd system (5459 unknowns) take 11 MB and 20 909 unknowns 76 MB, and reading them
-back plus two sparse triangular solves was only 2.2× and 1.3× faster than factorising again
-(benchmarks/bench_speed.py prints the comparison).
+Not stored on disk, by measurement (benchmarks/bench_speed.py prints it): written out as L,
+U and the two permutations, the factors of the aniso-mms fd system take 11 MB at 5459
+unknowns, 76 MB at 20 909 and 183 MB at 42 194; reading them back and solving by sparse
+triangular substitution is 2.6-3.8× faster than factorising again, but writing them costs
+every first run 30-45 % of a factorisation more (the cache's SHA-256 over the payload, on
+writing and reading, comes on top), and entries that size would push the other stages out of
+the cache's 4 GB. A second run that changed only its loads saves the factorisation only
+within a process (a sweep worker, the behaviour tests, the solves of a domain with holes).
 """
 
 from __future__ import annotations
