@@ -11,7 +11,7 @@ call factorises.
 Not stored on disk, by measurement (benchmarks/bench_speed.py prints it): written out as L,
 U and the two permutations, the factors of the aniso-mms fd system take 11 MB at 5459
 unknowns, 76 MB at 20 909 and 183 MB at 42 194; reading them back and solving by sparse
-triangular substitution is 2.6-3.8× faster than factorising again, but writing them costs
+triangular substitution is 2-4× faster than factorising again, but writing them costs
 every first run 30-45 % of a factorisation more (the cache's SHA-256 over the payload, on
 writing and reading, comes on top), and entries that size would push the other stages out of
 the cache's 4 GB. A second run that changed only its loads saves the factorisation only
