@@ -131,3 +131,17 @@ def test_a_geo_domain_is_not_cached(tmp_path):
     assert a != GmshMesher(d, 0.25)._cache_key()
     assert a != GmshMesher(d, 0.5, structured=True)._cache_key()
     assert a != GmshMesher(rectangle([0.0, 0.0, 1.0, 2.0]), 0.5)._cache_key()
+
+
+def test_the_factor_store_keeps_its_count_and_memory_budget(fresh, monkeypatch):
+    mats = [sps.csc_matrix(np.diag(np.arange(1.0, 4.0) + k)) for k in range(factors.MAX_ENTRIES
+                                                                          + 1)]
+    with reuse(lambda stage, where: None):
+        first = factors.splu(mats[0])
+        for A in mats[1:]:
+            factors.splu(A)
+        assert factors.splu(mats[0]) is not first        # the oldest was dropped
+        assert factors.splu(mats[-1]) is factors.splu(mats[-1])
+        monkeypatch.setenv("STRESSGEO_FACTOR_CACHE_MB", "1e-9")   # nothing fits
+        factors.clear()
+        assert factors.splu(mats[1]) is not factors.splu(mats[1])

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import threading
 from collections import OrderedDict
 from typing import Any
 
@@ -32,6 +33,7 @@ from workbench.run.cache import reusing
 #: factorisations kept at most
 MAX_ENTRIES = 4
 _store: OrderedDict[str, Any] = OrderedDict()
+_lock = threading.Lock()   # runs in threads (a Dask worker's) share the store
 
 
 def matrix_key(A, **options) -> str:
@@ -60,19 +62,24 @@ def splu(A, **options):
     if record is None:
         return spla.splu(A, **options)
     key = matrix_key(A, **options)
-    if key in _store:
-        _store.move_to_end(key)
+    with _lock:
+        hit = _store.get(key)
+        if hit is not None:
+            _store.move_to_end(key)
+    if hit is not None:
         record("factorisation", "memory")
-        return _store[key][0]
+        return hit[0]
     lu = spla.splu(A, **options)
-    size = _size(lu)
-    if size <= _budget_bytes():
-        _store[key] = (lu, size)
-        while len(_store) > MAX_ENTRIES or sum(s for _, s in _store.values()) > _budget_bytes():
-            _store.popitem(last=False)
+    size, budget = _size(lu), _budget_bytes()
+    if size <= budget:
+        with _lock:
+            _store[key] = (lu, size)
+            while len(_store) > MAX_ENTRIES or sum(s for _, s in _store.values()) > budget:
+                _store.popitem(last=False)
     return lu
 
 
 def clear() -> None:
     """Forget every stored factorisation."""
-    _store.clear()
+    with _lock:
+        _store.clear()
