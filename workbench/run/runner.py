@@ -17,11 +17,8 @@ from collections.abc import Callable
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
-import numpy as np
-
 from workbench import __version__
 from workbench.case.loader import Case, load_case
-from workbench.case.values import check_fabric, sample_points
 from workbench.continuum.problem import Problem
 from workbench.continuum.verdict import with_behaviour
 from workbench.errors import StressgeoError
@@ -58,6 +55,7 @@ class Runner:
         self.reused: list[str] = []     # stages whose result came from the cache
         self.from_disk: list[str] = []  # ... of those, the ones read from disk
         self._before: dict[str, float] = {}   # seconds of what ran before run(): validation
+        self._fabric = self._verdict = None
 
     def _versions(self, kinds: tuple[str, ...]) -> tuple:
         """What computes a cached stage: the core's code, and the distribution (name,
@@ -115,14 +113,17 @@ class Runner:
             result.stages[name] = round(time.perf_counter() - t0, 6)
 
     def validate(self, out: str | Path | None = None, write: bool = True) -> None:
-        """validate_case, timed as the run's first stage ("validate"). In a cached run, the
-        checks of the formulas' values that passed before with the same inputs are not
-        repeated (their symbolic derivatives are the costly part of a manufactured case)."""
+        """validate_case for this run (its fabric and verdict become the run's), timed as the
+        run's first stage ("validate"). In a cached run, the checks of the loads' formulas
+        that passed before with the same inputs are not repeated (their symbolic derivatives
+        are the costly part of a manufactured case)."""
         if self.on_stage is not None:
             self.on_stage("validate")
         t0 = time.perf_counter()
         with reuse(self._record) if self.cache else nullcontext():
-            validate_case(self.case, self.registry, out=out, write=write)
+            # an ill-posed solve is refused by the run itself, with the verdict reported
+            validate_case(self.case, self.registry, out=out, write=write, run=self,
+                          refuse_ill_posed=False)
         self._before["validate"] = round(time.perf_counter() - t0, 6)
 
     def run(self, out: str | Path | None = None, write: bool = True) -> RunResult:
@@ -164,9 +165,7 @@ class Runner:
                 result.packing = self.context.packing
                 result.extra["packing"] = result.packing.summary()
         with stage(result, "fabric"):
-            result.fabric = self._cached(
-                "fabric", ("packing", "fabric"),
-                lambda: stages.estimate_fabric(case, self.registry, self.context))
+            result.fabric = self.fabric()
         if m.packing is not None:
             with stage(result, "network"):
                 network = stages.contact_network(result.packing, result.fabric)
@@ -182,8 +181,7 @@ class Runner:
                 if summary is not None:
                     result.extra["boundary_loads"] = copy.deepcopy(summary)
         with stage(result, "verdict"):   # never a verdict on a NaN or infinite fabric
-            result.classification = self._cached(
-                "verdict", _VERDICT_READS, lambda: self._classify(result))
+            result.classification = self.verdict(result.domain, result.fabric)
         with stage(result, "fabric summary"):
             report = copy.deepcopy(self._cached(
                 "fabric summary", _VERDICT_READS,
@@ -218,12 +216,23 @@ class Runner:
                 if behaviour is not None:
                     result.classification = with_behaviour(result.classification, behaviour)
 
-    def _classify(self, result: RunResult):
-        """The verdict, after checking the fabric is finite on the domain's sample points."""
-        case = self.case
-        check_fabric(result.fabric, np.concatenate(sample_points(result.domain)), case.file,
-                     case.params.get("fabric"))
-        return stages.classify_fabric(case, result.fabric, result.domain)
+    # validation asks for the fabric and verdict of an analytic fabric first, the stages of
+    # the run then reuse them: each is computed (or read from the stage cache) once per run
+    def fabric(self):
+        """The fabric stage's result (the stage cache's when its inputs are unchanged)."""
+        if self._fabric is None:
+            self._fabric = self._cached(
+                "fabric", ("packing", "fabric"),
+                lambda: stages.estimate_fabric(self.case, self.registry, self.context))
+        return self._fabric
+
+    def verdict(self, domain, fabric):
+        """The verdict stage's result (the stage cache's when its inputs are unchanged)."""
+        if self._verdict is None:
+            self._verdict = self._cached(
+                "verdict", _VERDICT_READS,
+                lambda: stages.checked_verdict(self.case, fabric, domain))
+        return self._verdict
 
     def _discrete(self, result: RunResult, network) -> None:
         """Grain-scale forces, loop potentials and discrete Airy check (docs/theory.md §9),

@@ -3,19 +3,29 @@
 A solve's unknowns come from the backend when it can say (the SizedBackend capability),
 otherwise from the mesh size: about 2.3 p² A / h² for the two fields (ψ, w) of order p on
 triangles of size h over an area A. Memory is estimated per unknown of a sparse direct solve
-(fill-in included, measured on the fd backend), and a synthetic packing's memory per grain;
-both are compared with the memory the machine has available now.
+(fill-in included, measured on fd and mfem), and a synthetic packing's memory per grain;
+both are compared with the memory the machine has available now. Meshing, whose work the
+unknowns do not bound (a ``.geo`` script sets its own sizes), has a wall-clock limit: the run
+sets it with :func:`mesh_time_limit`, and a mesher runs its work through
+:func:`within_mesh_time_limit`, in a child process that is stopped at the limit (a library's
+C++ loop cannot be interrupted from Python).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import TypeVar
 
-from workbench.errors import SizeError
+from workbench.errors import CaseError, ComputationError, SizeError
 from workbench.plugin.capabilities import SizedBackend, SizedSource
 
-#: bytes per unknown of a sparse LU solve, and per grain of a packing with its network
-BYTES_PER_UNKNOWN = 8_000
+#: bytes per unknown of a sparse direct solve, and per grain of a packing with its network.
+#: Measured peak memory above the process baseline: fd 5.3 kB per unknown (41209 unknowns,
+#: 218 MB), mfem order 2 13.8 kB per unknown (52436 unknowns, 725 MB); rounded up.
+BYTES_PER_UNKNOWN = 16_000
 BYTES_PER_GRAIN = 4_000
 #: grains a synthetic packing may have
 MAX_GRAINS = 5_000_000
@@ -81,3 +91,77 @@ def check_packing_size(source, params, file: str) -> None:
     if need > have:
         raise SizeError(f"{file}: [packing] size: about {grains:.3g} grains would need about "
                         f"{_gib(need)} of memory, more than the {_gib(have)} available")
+
+
+#: (seconds, case file) of the meshing time limit of the run in progress
+_MESH_LIMIT: ContextVar[tuple[float, str] | None] = ContextVar("mesh_time_limit", default=None)
+T = TypeVar("T")
+
+
+@contextmanager
+def mesh_time_limit(seconds: float, file: str) -> Iterator[None]:
+    """Meshing inside this block stops after ``seconds`` ([solver] mesh_time_limit of the
+    case ``file``)."""
+    token = _MESH_LIMIT.set((float(seconds), file))
+    try:
+        yield
+    finally:
+        _MESH_LIMIT.reset(token)
+
+
+def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None = None) -> T:
+    """work() (it must return something picklable), in a forked child process stopped at the
+    run's meshing time limit with a CaseError naming the case file and the key; ``here()``
+    (default work()) in this process when no limit is set or the platform cannot fork. The
+    child is a plain fork (not a multiprocessing Process), so that daemonic workers, which
+    multiprocessing forbids children, can mesh within the limit too."""
+    limit = _MESH_LIMIT.get()
+    if limit is None or not hasattr(os, "fork"):
+        return (here or work)()
+    import pickle
+    import select
+    import signal
+    import time
+
+    seconds, file = limit
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:   # the child: do the work, send the pickled outcome, leave at once
+        os.close(read)
+        try:
+            data = pickle.dumps((True, work()))
+        except BaseException as exc:   # handed to the parent, which raises it
+            try:
+                data = pickle.dumps((False, exc))
+            except Exception:   # an exception that does not pickle: its message
+                data = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+        with os.fdopen(write, "wb") as fh:
+            fh.write(data)
+        os._exit(0)
+    os.close(write)
+    chunks, deadline, status = [], time.monotonic() + seconds, None
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([read], [], [], left)[0]:
+                raise CaseError(f"meshing the domain took longer than {seconds:g} s and was "
+                                "stopped; use a coarser h (or fewer refine points), or raise "
+                                "mesh_time_limit", file=file, key="solver.mesh_time_limit")
+            chunk = os.read(read, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(read)
+        try:
+            os.kill(pid, signal.SIGKILL)   # gone already when it answered
+        except ProcessLookupError:  # pragma: no cover - reaped by someone else
+            pass
+        status = os.waitpid(pid, 0)[1]
+    if not chunks:   # the child died without an answer (a crash inside the library)
+        raise ComputationError(f"{file}: meshing the domain failed: the mesher's process "
+                               f"ended with status {status}")
+    ok, value = pickle.loads(b"".join(chunks))
+    if not ok:
+        raise value
+    return value
