@@ -317,7 +317,7 @@ def test_speed_claims():
     # nothing symbolic is redone, validation included: the second run does not even
     # import sympy. (Its ratio stays above 20 %: mfem's own error evaluation, README.)
     assert r["manufactured (aniso-mms)"]["second"]["from_disk"] == [
-        "validation", "loading", "fabric", "verdict", "fabric summary", "problem"]
+        "fabric", "verdict", "validation", "loading", "fabric summary", "problem"]
     fr = r["factor_reuse"]
     assert fr["reused"][-1] == "factorisation" and fr["same_error"]
     assert fr["cache"][1] < 0.7 * fr["no_cache"][1]
