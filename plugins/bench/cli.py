@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 from pathlib import Path
 
 from .problems import PROBLEMS
-from .study import Row, compare_fronts, machine, observed_orders, plan, run_point, write
+from .study import (
+    Row,
+    compare_fronts,
+    machine,
+    observed_orders,
+    plan,
+    run_points,
+    verdict_line,
+    write,
+)
 
 PEER_MODULES = {"ngsolve-hhj": "ngsolve", "skfem-argyris": "skfem"}
 
@@ -25,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
     points = [pt for pt in plan(args.quick)
               if (args.problems is None or pt[0] in args.problems)
               and (args.methods is None or pt[1] in args.methods)
@@ -35,19 +46,20 @@ def run(args) -> int:
         print(f"note: {', '.join(sorted(missing))} not installed (pip install "
               f"'stressgeo[bench]'); their rows are skipped")
         points = [pt for pt in points if pt[1] not in missing]
-    rows: list[Row] = []
+    print(f"{len(points)} points: one warm-up run each, then {args.repeat} timed passes over "
+          f"all of them (median per point)", flush=True)
+    rows: list[Row] = run_points([(PROBLEMS[prob], method, order, n)
+                                  for prob, method, order, n in points], args.repeat,
+                                 progress=lambda k, m: print(f"  pass {k}/{m}", flush=True))
     print(f"{'problem':<14} {'method':<14} {'p':>2} {'n':>3} {'dofs':>7} {'setup':>7} "
           f"{'asm':>7} {'solve':>7} {'recov':>7} {'total s':>8} {'MB':>6} {'psi err':>9} "
           f"{'sigma err':>9}")
-    for prob, method, order, n in points:
-        r = run_point(PROBLEMS[prob], method, order, n, args.repeat)
-        rows.append(r)
+    for r in rows:
         print(f"{r.problem:<14} {r.method:<14} {r.order:>2} {r.n:>3} {r.dofs:>7} "
               f"{_s(r.setup)} {_s(r.assembly)} {_s(r.solve)} {_s(r.recovery)} "
-              f"{r.total:>8.4f} {_mb(r.peak_mb)} {r.psi_error:>9.2e} {r.sigma_error:>9.2e}",
-              flush=True)
+              f"{r.total:>8.4f} {_mb(r.peak_mb)} {r.psi_error:>9.2e} {r.sigma_error:>9.2e}")
     out = Path(args.out)
-    write(rows, out)
+    write(rows, out, load_start)
     print()
     print("observed orders of the sigma error in h:")
     for prob in sorted({r.problem for r in rows}):
@@ -58,16 +70,20 @@ def run(args) -> int:
         print("\ntime to reach a sigma error, aniso-square (mesh to solution):")
         for c in cmp:
             print(f"  {c['sigma_error']:.0e}: mfem {_at(c['mfem'])}   hhj {_at(c['ngsolve-hhj'])}"
-                  + (f"   ratio {c['ratio']:.2f}" if c["ratio"] is not None else ""))
+                  + (f"   mfem/hhj {c['ratio']:.2f}" if c["ratio"] is not None else "")
+                  + (f" (cpu {c['cpu_ratio']:.2f})" if c.get("cpu_ratio") is not None else ""))
+        if any(c["ngsolve-hhj"] for c in cmp):
+            print(verdict_line(cmp))
+            print(verdict_line(cmp, "cpu_ratio"))
     if not args.no_plots:
         from .plots import charts
 
         for path in charts(rows, out):
             print(f"wrote {path}")
     m = machine()
-    print(f"\nmachine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, load "
-          f"{m['load_average']}; wrote {out / 'rows.csv'}, {out / 'bench.json'} and "
-          f"{out / 'summary.md'}")
+    print(f"\nmachine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, load average "
+          f"{load_start} at the start, {m['load_average']} at the end; wrote "
+          f"{out / 'rows.csv'}, {out / 'bench.json'} and {out / 'summary.md'}")
     return 0
 
 

@@ -7,7 +7,10 @@ spaces, forms), assembly, solve (condensation, factorisation, back-substitution 
 residual check) and recovery (σ at the error's quadrature points, or C⁻¹σ̃ for HHJ). The
 symbolic set-up of a manufactured problem (the source f = Δ(F:∇∇ψ) derived by sympy, done
 once per problem and cacheable by content) is the ``symbolic`` column, outside the front's
-time; imports and the error evaluation are excluded everywhere.
+time; imports and the error evaluation are excluded everywhere. Every point runs once untimed
+first (the warm-up: for mfem it also builds the per-order reference tables, which depend on p
+only and are kept for the process), then the timed runs go in passes over all points, so that
+on a shared machine every method meets the same load.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ class Row:
     solve: float | None
     recovery: float | None
     total: float           # setup + assembly + solve: mesh to solution
+    cpu: float | None      # process CPU seconds of the same span
     symbolic: float | None
     peak_mb: float | None
     psi_error: float
@@ -77,7 +81,7 @@ def _workbench_point(problem: BenchProblem, backend: str, order: int, n: int) ->
     else:
         solver = {"h": 1.0 / n}
     case = load_case(problem.case(backend, **solver))
-    res = run_case(case, write=False, cache=False)   # timed: no mesh or factors reused
+    res = run_case(case, write=False, cache=False)  # every timed run computes everything
     if not res.ok:
         raise RuntimeError(f"{problem.name} {backend} p={order} n={n}: {res.error}")
     info = res.solution.info
@@ -92,40 +96,64 @@ def _workbench_point(problem: BenchProblem, backend: str, order: int, n: int) ->
     else:
         split = {"setup": None, "assembly": None, "solve": stage}
     return {"dofs": res.solution.dofs, **split, "recovery": recovery,
+            "cpu": info.get("cpu_seconds"),
             "symbolic": res.stages.get("loads", 0.0) + res.stages.get("problem", 0.0),
             "psi_error": res.errors["psi_l2_rel"], "sigma_error": res.errors["sigma_l2_rel"],
             "extra": {"residual": res.solution.residual}}
 
 
+def _runner(problem: BenchProblem, method: str, order: int, n: int):
+    """A function that runs one point once and returns its timings and errors."""
+    if method in ("mfem", "fd"):
+        return lambda: _workbench_point(problem, method, order, n)
+    from . import peers
+
+    psi, F = problem.sympy()
+    if method == "ngsolve-hhj":
+        return lambda: peers.ngsolve_hhj(psi, F, n, order)
+    if method == "skfem-argyris":
+        return lambda: peers.skfem_argyris(psi, F, n, disk=not problem.square)
+    raise ValueError(f"unknown method {method!r}")
+
+
 def run_point(problem: BenchProblem, method: str, order: int, n: int, repeat: int) -> Row:
     """Median of ``repeat`` timed runs (after one untimed warm-up run) and the peak RSS."""
-    if method in ("mfem", "fd"):
-        def once():
-            return _workbench_point(problem, method, order, n)
-    else:
-        from . import peers
+    return run_points([(problem, method, order, n)], repeat)[0]
 
-        psi, F = problem.sympy()
-        if method == "ngsolve-hhj":
-            def once():
-                return peers.ngsolve_hhj(psi, F, n, order)
-        elif method == "skfem-argyris":
-            def once():
-                return peers.skfem_argyris(psi, F, n, disk=not problem.square)
-        else:
-            raise ValueError(f"unknown method {method!r}")
-    base = _peak_reset()
-    once()
-    peak = _status("VmHWM")
-    runs = [once() for _ in range(repeat)]
+
+def run_points(points: list[tuple[BenchProblem, str, int, int]], repeat: int,
+               progress=None) -> list[Row]:
+    """Every point's median of ``repeat`` timed runs after one untimed warm-up run (which
+    also gives the peak RSS). The timed runs go in passes over all points, so on a shared
+    machine every method meets the same load: a point's samples spread over the whole run
+    instead of falling into one stretch of it."""
+    once = [_runner(*pt) for pt in points]
+    peaks = []
+    for f in once:
+        base = _peak_reset()
+        f()
+        peak = _status("VmHWM")
+        peaks.append(None if base is None or peak is None else max(peak - base, 0.0))
+    runs: list[list[dict]] = [[] for _ in points]
+    for k in range(repeat):
+        for i, f in enumerate(once):
+            runs[i].append(f())
+        if progress is not None:
+            progress(k + 1, repeat)
+    return [_row(pt, r, peak, repeat) for pt, r, peak in zip(points, runs, peaks, strict=True)]
+
+
+def _row(point, runs: list[dict], peak: float | None, repeat: int) -> Row:
+    problem, method, order, n = point
     med = {k: (statistics.median(r[k] for r in runs) if runs[0][k] is not None else None)
            for k in TIME_KEYS}
     total = statistics.median(sum(r[k] or 0.0 for k in ("setup", "assembly", "solve"))
                               for r in runs)
     last = runs[-1]
+    cpu = (statistics.median(r["cpu"] for r in runs)
+           if all(r.get("cpu") is not None for r in runs) else None)
     return Row(problem.name, method, order, n, last["dofs"], med["setup"], med["assembly"],
-               med["solve"], med["recovery"], total, last.get("symbolic"),
-               None if base is None or peak is None else max(peak - base, 0.0),
+               med["solve"], med["recovery"], total, cpu, last.get("symbolic"), peak,
                last["psi_error"], last["sigma_error"], repeat, last.get("extra", {}))
 
 
@@ -160,10 +188,11 @@ def pareto(rows: Iterable[Row]) -> list[Row]:
     return front
 
 
-def time_to(rows: list[Row], target: float) -> Row | None:
-    """The fastest point whose σ error is at most ``target``."""
-    ok = [r for r in rows if r.sigma_error <= target]
-    return min(ok, key=lambda r: r.total) if ok else None
+def time_to(rows: list[Row], target: float, key: str = "total") -> Row | None:
+    """The fastest point (by wall ``total`` or by ``cpu``) whose σ error is at most
+    ``target``."""
+    ok = [r for r in rows if r.sigma_error <= target and getattr(r, key) is not None]
+    return min(ok, key=lambda r: getattr(r, key)) if ok else None
 
 
 def observed_orders(rows: list[Row]) -> dict[str, dict[int, float]]:
@@ -194,8 +223,40 @@ def compare_fronts(rows: list[Row], problem: str = "aniso-square", a: str = "mfe
                                                 "n": pa.n},
                     b: None if pb is None else {"seconds": pb.total, "order": pb.order,
                                                 "n": pb.n},
-                    "ratio": None if pa is None or pb is None else pa.total / pb.total})
+                    "ratio": None if pa is None or pb is None else pa.total / pb.total,
+                    "cpu_ratio": _cpu_ratio(ra, rb, tgt)})
     return out
+
+
+def _cpu_ratio(ra: list[Row], rb: list[Row], target: float) -> float | None:
+    """The same comparison by process CPU seconds (less sensitive to a shared machine's
+    load than wall time)."""
+    pa, pb = time_to(ra, target, "cpu"), time_to(rb, target, "cpu")
+    return None if pa is None or pb is None else pa.cpu / pb.cpu
+
+
+def front_verdict(cmp: list[dict], worst: float = 1e-9,
+                  key: str = "ratio") -> tuple[bool, list[dict]]:
+    """Whether mfem's time (wall: ``ratio``; CPU: ``cpu_ratio``) is at most HHJ's at every σ
+    error from 1e-3 to ``worst`` that HHJ reaches, and the comparisons where it is not (mfem
+    slower, or not reaching it)."""
+    behind = [c for c in cmp if c["sigma_error"] >= worst * (1 - 1e-9)
+              and c["ngsolve-hhj"] is not None
+              and (c["mfem"] is None or c.get(key) is None or c[key] > 1.0)]
+    return not behind, behind
+
+
+def verdict_line(cmp: list[dict], key: str = "ratio") -> str:
+    """One sentence: is the mfem front at or below HHJ's from 1e-3 to 1e-9, and where not."""
+    ok, behind = front_verdict(cmp, key=key)
+    head = ("mfem at or below HHJ at every sigma error from 1e-3 to 1e-9"
+            + (" (CPU seconds)" if key == "cpu_ratio" else ""))
+    if ok:
+        return f"{head}: yes"
+    where = ", ".join(f"{c['sigma_error']:.0e} (" + ("not reached" if c.get(key) is None
+                                                      else f"ratio {c[key]:.2f}") + ")"
+                      for c in behind)
+    return f"{head}: no, behind at {where}"
 
 
 def machine() -> dict:
@@ -214,7 +275,7 @@ def machine() -> dict:
             "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None}
 
 
-def write(rows: list[Row], outdir: Path) -> dict:
+def write(rows: list[Row], outdir: Path, load_start=None) -> dict:
     """rows.csv, bench.json (rows, fronts, orders, front comparison, machine) and summary.md
     (the same as markdown tables)."""
     outdir.mkdir(parents=True, exist_ok=True)
@@ -224,7 +285,7 @@ def write(rows: list[Row], outdir: Path) -> dict:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
         w.writerows(dicts)
-    summary = {"machine": machine(), "rows": dicts,
+    summary = {"machine": {**machine(), "load_average_start": load_start}, "rows": dicts,
                "fronts": {f"{p}/{m}": [asdict(r) for r in pareto(
                    [r for r in rows if r.problem == p and r.method == m])]
                    for p in sorted({r.problem for r in rows})
@@ -232,9 +293,16 @@ def write(rows: list[Row], outdir: Path) -> dict:
                "orders": {p: observed_orders([r for r in rows if r.problem == p])
                           for p in sorted({r.problem for r in rows})},
                "mfem_vs_hhj": compare_fronts(rows)}
+    summary["mfem_at_or_below_hhj"] = front_verdict(summary["mfem_vs_hhj"])[0]
+    summary["mfem_at_or_below_hhj_cpu"] = front_verdict(summary["mfem_vs_hhj"],
+                                                        key="cpu_ratio")[0]
     (outdir / "bench.json").write_text(json.dumps(summary, indent=1))
     (outdir / "summary.md").write_text(markdown(json.loads(json.dumps(summary))))
     return summary
+
+
+def _load(v) -> str:
+    return "unknown" if v is None else "(" + ", ".join(f"{x:.1f}" for x in v) + ")"
 
 
 def markdown(summary: dict) -> str:
@@ -242,15 +310,20 @@ def markdown(summary: dict) -> str:
     per problem, the observed orders and the machine."""
     m = summary["machine"]
     out = [f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy "
-           f"{m['numpy']}; load average at the end {m['load_average']}.", "",
-           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | ratio |",
-           "|---|---|---|---|"]
+           f"{m['numpy']}; load average (1, 5, 15 min) at the start "
+           f"{_load(m.get('load_average_start'))}, at the end {_load(m['load_average'])}.", "",
+           "| σ error | mfem: seconds (p, n) | NGSolve HHJ: seconds (order, n) | mfem / HHJ | "
+           "same, CPU seconds |", "|---|---|---|---|---|"]
     for c in summary["mfem_vs_hhj"]:
         def cell(v):
             return "-" if v is None else f"{v['seconds']:.4f} ({v['order']}, {v['n']})"
         ratio = "-" if c["ratio"] is None else f"{c['ratio']:.2f}"
+        cpu = "-" if c.get("cpu_ratio") is None else f"{c['cpu_ratio']:.2f}"
         out.append(f"| {c['sigma_error']:.0e} | {cell(c['mfem'])} | {cell(c['ngsolve-hhj'])} | "
-                   f"{ratio} |")
+                   f"{ratio} | {cpu} |")
+    if any(c["ngsolve-hhj"] for c in summary["mfem_vs_hhj"]):
+        out += ["", verdict_line(summary["mfem_vs_hhj"]) + ".",
+                "", verdict_line(summary["mfem_vs_hhj"], "cpu_ratio") + "."]
     out += ["", "Pareto fronts (mesh to solution):", "",
             "| problem / method | (p, n): unknowns, seconds, σ error |", "|---|---|"]
     for key, front in summary["fronts"].items():
