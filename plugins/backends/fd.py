@@ -11,8 +11,6 @@ The count is square; the non-symmetric system is solved with a sparse LU factori
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
@@ -20,6 +18,7 @@ from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
 from workbench.errors import FabricError, SolverError
+from workbench.run.factors import splu
 
 # one-sided 4th-order first derivative weights on 5 points
 ONE_SIDED = np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0
@@ -62,6 +61,8 @@ class Grid:
 
 def stencil(rows_i, rows_j, terms, index, n_cols):
     """Sparse matrix whose row r applies Σ c ψ(i_r + di, j_r + dj) for (di, dj, c) in terms."""
+    import scipy.sparse as sps  # here, not at import: a run without an fd solve skips it
+
     n = len(rows_i)
     r = np.tile(np.arange(n), len(terms))
     c = np.concatenate([index(rows_i + di, rows_j + dj) for di, dj, _ in terms])
@@ -136,6 +137,8 @@ class FiniteDifferenceBackend(Backend):
         return (nx + 3) * (ny + 3)
 
     def solve(self, problem: Problem, params: FDParams) -> FDSolution:
+        import scipy.sparse as sps
+
         g = Grid(problem.domain.params["bounds"], params.h)
         nx, ny, E = g.nx, g.ny, g.size
         I, J = g.nodes()
@@ -202,7 +205,7 @@ class FiniteDifferenceBackend(Backend):
         if A.shape[0] != A.shape[1]:  # pragma: no cover - a bug, not a user error
             raise SolverError(f"fd: system is {A.shape[0]}×{A.shape[1]}, expected square")
         try:
-            lu = spla.splu(A)
+            lu = splu(A)   # the same factors again when only the loads changed
         except RuntimeError as exc:
             raise SolverError(f"fd: the sparse LU factorisation failed ({exc})") from None
         x = lu.solve(b)

@@ -63,10 +63,10 @@ class DenseFactor(Factor):
 
 class SparseFactor(Factor):
     def __init__(self, K):
-        import scipy.sparse.linalg as spla
+        from workbench.run.factors import splu
 
         super().__init__(K, "superlu")
-        self.lu = spla.splu(K, permc_spec="COLAMD")
+        self.lu = splu(K, permc_spec="COLAMD")   # reused when only the loads changed
         self.nnz = int(self.lu.nnz)
 
     def solve(self, b: np.ndarray) -> np.ndarray:

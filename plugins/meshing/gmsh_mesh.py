@@ -70,12 +70,43 @@ class GmshMesher:
         # within a run's meshing time limit, gmsh meshes in a child process stopped at the
         # limit (unless the mesh is small); this process then opens a .geo file's CAD curves
         # alone, for projection
-        self.mesh, self._cad = self._mesh_here() if self._small() else \
-            within_mesh_time_limit(self._mesh_apart, here=self._mesh_here)
+        from workbench.run.cache import reusable
+
+        def make():
+            return self._mesh_here() if self._small() else \
+                within_mesh_time_limit(self._mesh_apart, here=self._mesh_here)
+
+        key = self._cache_key()
+        # a reused mesh leaves gmsh closed: projection reads the domain (never a .geo here)
+        self.mesh, self._cad = make() if key is None else reusable("mesh", key, make)
         if self._gmsh is None and self._cad and self.domain.shape == "file":
             self._start()
             self._gmsh.open(str(self.domain.params["file"]))
         return self
+
+    def _cache_key(self) -> str | None:
+        """The mesh's key in the stage cache: the domain's geometry (a mesh file by its bytes),
+        the mesh options, gmsh's version and this module's code. None for a ``.geo`` domain,
+        whose boundary projection needs gmsh's CAD model open, and for a gmsh of unknown
+        version."""
+        from importlib.metadata import PackageNotFoundError, version
+
+        from workbench.run.cache import code_fingerprint, content_key
+
+        d = self.domain
+        file = d.params.get("file") if d.shape == "file" else None
+        if file is not None and Path(file).suffix.lower() == ".geo":
+            return None
+        try:
+            gmsh_version = version("gmsh")
+        except PackageNotFoundError:   # a gmsh without package metadata: no known version
+            return None
+        spec = {"shape": d.shape, "file": str(file) if file is not None else None,
+                "loops": repr(d.loops), "holes": repr(d.holes), "h": self.h,
+                "refine": self.refine, "refine_h": self.refine_h,
+                "refine_grade": self.refine_grade, "structured": self.structured}
+        return content_key("mesh", spec, base_dir=Path.cwd(),
+                           versions=(code_fingerprint("workbench", __name__), gmsh_version))
 
     def _small(self) -> bool:
         """A shape without refine points whose mesh has fewer than IN_PROCESS_TRIANGLES

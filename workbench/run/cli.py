@@ -145,9 +145,11 @@ def plugin_commands() -> list:
     return [reg.get("command", name) for name in reg.names("command") if name not in EXAMPLES]
 
 
-def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
+def build_parser(commands: list | None = None, command: str | None = None
+                 ) -> argparse.ArgumentParser:
     """The command line: the built-in commands, then ``commands`` (plugin Command classes;
-    default: every installed one)."""
+    default: every installed one). ``command`` given (the built-in command about to run),
+    the sweep arguments, which import the study package, are defined only for `sweep`."""
     from workbench import __version__
 
     commands = plugin_commands() if commands is None else commands
@@ -177,14 +179,15 @@ def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
     pl = _sub(sub, "plugins", "list every installed component")
     pl.add_argument("--json", action="store_true", help="machine-readable listing")
     pl.set_defaults(func=_cmd_plugins)
-    from workbench.study.command import add_arguments as add_sweep_arguments
+    sw = _sub(sub, "sweep", "run a sweep file (a base case plus axes) and tabulate its cases")
+    if command in (None, "sweep"):
+        from workbench.study.command import add_arguments as add_sweep_arguments
 
-    add_sweep_arguments(_sub(sub, "sweep", "run a sweep file (a base case plus axes) and "
-                                           "tabulate its cases"))
-    for command in commands:
-        cp = _sub(sub, command.name, command.description, command.example)
-        command.add_arguments(cp)
-        cp.set_defaults(func=lambda a, c=command: c().run(a))
+        add_sweep_arguments(sw)
+    for cmd in commands:
+        cp = _sub(sub, cmd.name, cmd.description, cmd.example)
+        cmd.add_arguments(cp)
+        cp.set_defaults(func=lambda a, c=cmd: c().run(a))
     return p
 
 
@@ -204,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
               "appears once its distribution is installed (after an update that adds one: "
               "pip install -e .)", file=sys.stderr)
         return 2
-    args = build_parser(commands).parse_args(argv)
+    args = build_parser(commands, argv[0] if builtin else None).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
         return args.func(args)
