@@ -201,3 +201,19 @@ def test_a_residual_that_overflowed_is_a_solver_error(backend):
         res = Runner(load_case(case), cache=False).run(write=False)
     assert isinstance(res.error, SolverError) and "residual" in str(res.error)
     assert res.error.exit_code == 1 and res.solution is None
+
+
+@pytest.mark.requires("gmsh")
+def test_a_domain_script_that_runs_too_long_is_stopped_by_check(tmp_path):
+    """A .geo script is a program (gmsh's For loops): reading it runs under the same limit,
+    before the symbolic budget, so check names the script and the key, exit 2."""
+    script = tmp_path / "slow.geo"
+    script.write_text("s = 0;\nFor i In {1:2000000000}\n  s = s + 1;\nEndFor\n"
+                      "Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {1, 1, 0};\n"
+                      "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 1};\n")
+    text = case_text(domain='shape = "file"\nfile = "slow.geo"', backend="mfem", h=0.25)
+    p = write(tmp_path, text.replace("h = 0.25", "h = 0.25\nmesh_time_limit = 0.5"))
+    line = refused(p)
+    assert line == (f"error: {p}: [solver] mesh_time_limit: reading the domain script "
+                    f"{str(script)!r} took longer than 0.5 s and was stopped; simplify the "
+                    "script (its loops, its mesh sizes), or raise mesh_time_limit")

@@ -59,6 +59,14 @@ class GmshScriptReader(DomainReader):
     requires = {"gmsh": "pip install 'stressgeo[mfem]'"}
 
     def read(self, path: Path) -> Domain:
+        """Within the run's meshing time limit: a script can loop, or ask for a fine mesh."""
+        from workbench.run.sizes import within_mesh_time_limit
+
+        return within_mesh_time_limit(lambda: self._read(path),
+                                      what=f"reading the domain script {str(path)!r}",
+                                      hint="simplify the script (its loops, its mesh sizes)")
+
+    def _read(self, path: Path) -> Domain:
         import meshio
 
         try:

@@ -109,7 +109,9 @@ def mesh_time_limit(seconds: float, file: str) -> Iterator[None]:
         _MESH_LIMIT.reset(token)
 
 
-def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None = None) -> T:
+def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None = None, *,
+                           what: str = "meshing the domain",
+                           hint: str = "use a coarser h (or fewer refine points)") -> T:
     """work() (it must return something picklable), in a forked child process stopped at the
     run's meshing time limit with a CaseError naming the case file and the key; ``here()``
     (default work()) in this process when no limit is set or the platform cannot fork. The
@@ -144,9 +146,9 @@ def within_mesh_time_limit(work: Callable[[], T], here: Callable[[], T] | None =
         while True:
             left = deadline - time.monotonic()
             if left <= 0 or not select.select([read], [], [], left)[0]:
-                raise CaseError(f"meshing the domain took longer than {seconds:g} s and was "
-                                "stopped; use a coarser h (or fewer refine points), or raise "
-                                "mesh_time_limit", file=file, key="solver.mesh_time_limit")
+                raise CaseError(f"{what} took longer than {seconds:g} s and was stopped; "
+                                f"{hint}, or raise mesh_time_limit", file=file,
+                                key="solver.mesh_time_limit")
             chunk = os.read(read, 1 << 20)
             if not chunk:
                 break

@@ -54,8 +54,8 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | No
     _fabric_inputs(case, registry)
     _packing_files(case, registry)
     budget = f"{case.file}: the case's expressions"
+    domain = _domain(case)   # under the meshing time limit, not the symbolic budget
     with symbolic_budget(budget):
-        domain = _domain(case)
         if domain is not None:
             _solve_size(case, registry, domain)
             fabric = _fabric_values(case, registry, domain, run)
@@ -77,7 +77,14 @@ def _domain(case: Case):
     with a finite, non-degenerate size."""
     if case.model.domain.shape == "packing":
         return None
-    domain = case.domain()
+    from workbench.case.schema import SolverSpec
+    from workbench.run.sizes import mesh_time_limit
+
+    solver = case.model.solver
+    limit = solver.mesh_time_limit if solver is not None else \
+        SolverSpec.model_fields["mesh_time_limit"].default
+    with mesh_time_limit(limit, case.file):   # a .geo domain is meshed along its curves
+        domain = case.domain()
     x0, y0, x1, y1 = domain.bbox
     if not (np.isfinite([x0, y0, x1, y1]).all() and np.isfinite(domain.diameter)
             and domain.diameter > 0 and min(x1 - x0, y1 - y0) > 1e-150):
