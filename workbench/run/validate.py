@@ -54,8 +54,8 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | No
     _fabric_inputs(case, registry)
     _packing_files(case, registry)
     budget = f"{case.file}: the case's expressions"
+    domain = _domain(case)   # under the meshing time limit, not the symbolic budget
     with symbolic_budget(budget):
-        domain = _domain(case)
         if domain is not None:
             _solve_size(case, registry, domain)
             fabric = _fabric_values(case, registry, domain, run)
@@ -65,7 +65,7 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | No
             stages.checked_verdict(case, fabric, domain)
     if domain is not None:
         with symbolic_budget(budget):
-            _load_values(case, domain, fabric)
+            _load_values_once(case, registry, domain, fabric)
     _packing_size(case, registry)
     _loads_balance(case, registry)
     if refuse_ill_posed and classification is not None and case.model.solver is not None:
@@ -77,7 +77,14 @@ def _domain(case: Case):
     with a finite, non-degenerate size."""
     if case.model.domain.shape == "packing":
         return None
-    domain = case.domain()
+    from workbench.case.schema import SolverSpec
+    from workbench.run.sizes import mesh_time_limit
+
+    solver = case.model.solver
+    limit = solver.mesh_time_limit if solver is not None else \
+        SolverSpec.model_fields["mesh_time_limit"].default
+    with mesh_time_limit(limit, case.file):   # a .geo domain is meshed along its curves
+        domain = case.domain()
     x0, y0, x1, y1 = domain.bbox
     if not (np.isfinite([x0, y0, x1, y1]).all() and np.isfinite(domain.diameter)
             and domain.diameter > 0 and min(x1 - x0, y1 - y0) > 1e-150):
@@ -130,6 +137,20 @@ def _fabric_values(case: Case, registry: Registry, domain, run: Runner | None):
     from workbench.plugin.components import Context
 
     return stages.estimate_fabric(case, registry, Context(case.base_dir))
+
+
+def _load_values_once(case: Case, registry: Registry, domain, fabric) -> None:
+    """_load_values; inside a cached run (workbench.run.cache.reuse) not repeated for
+    sections and code that passed before."""
+    from workbench.run.cache import code_fingerprint, content_key, reusable
+
+    entry = registry.entries["fabric"].get(case.model.fabric.estimator)
+    versions = (code_fingerprint("workbench"),
+                code_fingerprint(entry.component.__module__) if entry else None)
+    key = content_key("validation", *[case.raw.get(s) or {} for s in
+                                      ("packing", "fabric", "domain", "loading", "probe")],
+                      base_dir=case.base_dir, versions=versions)
+    reusable("validation", key, lambda: _load_values(case, domain, fabric) or True)
 
 
 def _load_values(case: Case, domain, fabric) -> None:
