@@ -400,3 +400,14 @@ def test_skill_columns_and_spread_over_seeds(tmp_path):
     assert "Mean and standard deviation over packing.seed" in page
     with pytest.raises(CaseError, match=r"spread = 'seed' is not an axis"):
         load_sweep({**sweep, "sweep": {**sweep["sweep"], "spread": "seed"}})
+
+
+@pytest.mark.requires("threadpoolctl")
+def test_pool_workers_use_one_blas_thread():
+    """The pool's initialiser limits every BLAS library to one thread (in a new process, so
+    the test run's own limits stay as they are)."""
+    code = ("import numpy; from workbench.study.execute import one_blas_thread; "
+            "from threadpoolctl import threadpool_info; one_blas_thread(); "
+            "info = [i for i in threadpool_info() if i['user_api'] == 'blas']; "
+            "assert info and all(i['num_threads'] == 1 for i in info), info")
+    subprocess.run([sys.executable, "-c", code], check=True)

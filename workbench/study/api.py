@@ -26,7 +26,7 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
     with a ``spread`` axis spread.csv (mean and s.d. over it; also ``df.attrs["spread"]``).
     """
     if not isinstance(sweep, Sweep):
-        sweep = load_sweep(sweep, out=out)
+        sweep = load_sweep(sweep, out=out, workers=workers)
     scheduler = scheduler or sweep.scheduler
     workers = workers or sweep.workers or os.cpu_count() or 1
     retries = sweep.retries if retries is None else retries

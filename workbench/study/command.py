@@ -21,7 +21,7 @@ def add_arguments(s: argparse.ArgumentParser) -> None:
 def run_command(args: argparse.Namespace) -> int:
     from workbench.study.sweep import load_sweep
 
-    sweep = load_sweep(args.sweep, out=args.out)
+    sweep = load_sweep(args.sweep, out=args.out, workers=args.workers)
     if args.check:
         if not args.quiet:
             print(f"{args.sweep}: ok ({len(sweep.cases)} cases, {sweep.mode} of "

@@ -146,6 +146,18 @@ def pool_context():
     return ctx
 
 
+def one_blas_thread() -> None:
+    """Initialiser of pool workers: one BLAS thread each. With a worker per core, more
+    threads per worker only contend for the cores (numpy is already loaded when a worker is
+    forked, so environment variables come too late; threadpoolctl sets the limit at run
+    time, and without it workers keep the default)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(1)
+
+
 def run_local_pool(groups: list[list[CaseJob]], workers: int, retries: int,
                    done: Done) -> None:
     """A process pool (one worker per core by default); a broken pool is rebuilt and the
@@ -174,7 +186,8 @@ def run_local_pool(groups: list[list[CaseJob]], workers: int, retries: int,
         done([lost_record(j, error, attempts[gi]) for j in pending.pop(gi)])
 
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                 initializer=one_blas_thread) as pool:
             futures = {}
             try:
                 for gi, jobs in pending.items():

@@ -18,6 +18,7 @@ import copy
 import hashlib
 import itertools
 import json
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -189,8 +190,10 @@ def input_hash(raw: dict, base_dir: Path) -> str:
 
 
 def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
-               base_dir: str | Path | None = None, validate: bool = True) -> Sweep:
-    """Read a sweep (TOML path or dict), expand its axes and validate every case."""
+               base_dir: str | Path | None = None, validate: bool = True,
+               workers: int | None = None) -> Sweep:
+    """Read a sweep (TOML path or dict), expand its axes and validate every case (in
+    ``workers`` processes: default the sweep's ``workers``, else one per core)."""
     if isinstance(data, dict):
         raw, src = copy.deepcopy(data), "<sweep>"
         here = Path(base_dir or Path.cwd()).resolve()
@@ -274,7 +277,7 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
                   scheduler=settings.scheduler, workers=settings.workers,
                   retries=settings.retries, columns=columns, spread=settings.spread)
     if validate:
-        validate_cases(sweep)
+        validate_cases(sweep, workers or sweep.workers or os.cpu_count() or 1)
     return sweep
 
 
@@ -285,20 +288,43 @@ def _without_output_dir(raw: dict) -> dict:
     return out
 
 
-def validate_cases(sweep: Sweep) -> None:
-    """Validate every generated case before any runs; the first bad one is an error that
-    names the sweep file, the case's axis values and the key."""
+def validate_cases(sweep: Sweep, workers: int = 1) -> None:
+    """Validate every generated case before any runs; the first bad one (in case order) is an
+    error that names the sweep file, the case's axis values and the key. With ``workers`` > 1
+    the cases are validated in that many processes (a manufactured case's symbolic set-up is
+    most of a small case's time, and would otherwise run serially before the pool starts)."""
+    jobs = [(job.raw, f"{sweep.file} case {job.id}", job.base_dir) for job in sweep.cases]
+    if workers > 1 and len(jobs) > workers:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from workbench.study.execute import one_blas_thread, pool_context
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(),
+                                 initializer=one_blas_thread) as pool:
+            problems = list(pool.map(_validation_problem, jobs,
+                                     chunksize=max(1, len(jobs) // (4 * workers))))
+    else:
+        problems = [_validation_problem(job) for job in jobs]
+    for problem in problems:
+        if problem is not None:
+            detail, file, key = problem
+            raise CaseError(detail, file=file, key=key)
+
+
+def _validation_problem(job: tuple[dict, str, str]) -> tuple[str, str | None, str | None] | None:
+    """None if the case is valid, else the CaseError's (message, file, key): plain values,
+    so that a worker process hands them back whatever the exception class."""
     from workbench.run.validate import validate_case
 
-    for job in sweep.cases:
-        where = f"{sweep.file} case {job.id}"
-        try:
-            validate_case(load_case(job.raw, file=where, base_dir=job.base_dir),
-                          refuse_ill_posed=False)   # the run refuses it, with the verdict
-        except CaseError:
-            raise
-        except StressgeoError as exc:  # unbalanced loads and the like: say which case
-            raise CaseError(str(exc), file=where) from None
+    raw, where, base_dir = job
+    try:
+        validate_case(load_case(raw, file=where, base_dir=base_dir),
+                      refuse_ill_posed=False)   # the run refuses it, with the verdict
+    except CaseError as exc:
+        return exc.detail, exc.file, exc.key
+    except StressgeoError as exc:  # unbalanced loads and the like: say which case
+        return str(exc), where, None
+    return None
 
 
 def case_record_path(job: CaseJob) -> Path:
