@@ -26,7 +26,7 @@ from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
 from workbench.run.behaviour import Behaviour
-from workbench.run.cache import code_fingerprint, content_key, reuse, stage_cache
+from workbench.run.cache import code_fingerprint, content_key, reusable, reuse
 from workbench.run.failures import failure_fields
 from workbench.run.loads import case_loads
 from workbench.run.outputs import StagedOutput, atomic_write_text, check_output_dir
@@ -71,22 +71,17 @@ class Runner:
                             code_fingerprint(entry.component.__module__)])
         return tuple(out)
 
-    def _cached(self, stage: str, sections: tuple[str, ...], make,
-                kinds: tuple[str, ...] = ("packing", "fabric")):
+    def cached(self, stage: str, sections: tuple[str, ...], make,
+               kinds: tuple[str, ...] = ("packing", "fabric")):
         """A stage result from the cache (memory, then disk) when the case sections it reads,
-        the files they name and the code computing it are unchanged."""
+        the files they name and the code of the components of ``kinds`` are unchanged."""
         if not self.cache:
             return make()
         raw = self.case.raw
         key = content_key(stage, *[raw.get(s) or {} for s in sections],
                           base_dir=self.case.base_dir, versions=self._versions(kinds))
-        hit, where = stage_cache.get(key)
-        if hit is not None:
-            self._record(stage, where)
-            return hit
-        value = make()
-        stage_cache.put(key, value)
-        return value
+        with reuse(self._record):
+            return reusable(stage, key, make)
 
     def _record(self, stage: str, where: str) -> None:
         """A result reused from the cache ("memory" or "disk")."""
@@ -95,7 +90,7 @@ class Runner:
             self.from_disk.append(stage)
 
     def _packing(self):
-        return self._cached("packing", ("packing",),
+        return self.cached("packing", ("packing",),
                             lambda: stages.load_packing(self.case, self.registry, self.context),
                             ("packing",))
 
@@ -158,7 +153,7 @@ class Runner:
                 result.domain = case.domain()
             if m.solver is not None and loads is not None and not loads.needs_fabric:
                 with stage(result, "loading"):   # cheap; refuses unbalanced loads early
-                    boundary = self._cached("loading", _LOAD_READS,
+                    boundary = self.cached("loading", _LOAD_READS,
                                             lambda: loads.boundary(result.domain), ())
         if m.packing is not None:
             with stage(result, "packing"):
@@ -175,7 +170,7 @@ class Runner:
                                                       result.fabric)
         if m.solver is not None and loads is not None and boundary is None:
             with stage(result, "loading"):
-                boundary, summary = self._cached(
+                boundary, summary = self.cached(
                     "loading", _PROBLEM_READS,
                     lambda: (loads.boundary(result.domain, result.fabric), loads.summary))
                 if summary is not None:
@@ -183,7 +178,7 @@ class Runner:
         with stage(result, "verdict"):   # never a verdict on a NaN or infinite fabric
             result.classification = self.verdict(result.domain, result.fabric)
         with stage(result, "fabric summary"):
-            report = copy.deepcopy(self._cached(
+            report = copy.deepcopy(self.cached(
                 "fabric summary", _VERDICT_READS,
                 lambda: stages.fabric_report(case, result.fabric, result.domain, network)))
             result.fabric_summary = report.pop("fabric")
@@ -193,7 +188,7 @@ class Runner:
                 stages.refuse_ill_posed(case, result.classification)
         if m.solver is not None and loads is not None:
             with stage(result, "problem"):
-                rhs, exact = self._cached(
+                rhs, exact = self.cached(
                     "problem", _PROBLEM_READS,
                     lambda: stages.problem_parts(loads, result.domain, result.fabric))
                 result.problem = Problem(result.domain, result.fabric, boundary, rhs, exact)
@@ -221,7 +216,7 @@ class Runner:
     def fabric(self):
         """The fabric stage's result (the stage cache's when its inputs are unchanged)."""
         if self._fabric is None:
-            self._fabric = self._cached(
+            self._fabric = self.cached(
                 "fabric", ("packing", "fabric"),
                 lambda: stages.estimate_fabric(self.case, self.registry, self.context))
         return self._fabric
@@ -229,7 +224,7 @@ class Runner:
     def verdict(self, domain, fabric):
         """The verdict stage's result (the stage cache's when its inputs are unchanged)."""
         if self._verdict is None:
-            self._verdict = self._cached(
+            self._verdict = self.cached(
                 "verdict", _VERDICT_READS,
                 lambda: stages.checked_verdict(self.case, fabric, domain))
         return self._verdict

@@ -65,7 +65,7 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | No
             stages.checked_verdict(case, fabric, domain)
     if domain is not None:
         with symbolic_budget(budget):
-            _load_values_once(case, registry, domain, fabric)
+            _load_values_once(case, domain, fabric, run)
     _packing_size(case, registry)
     _loads_balance(case, registry)
     if refuse_ill_posed and classification is not None and case.model.solver is not None:
@@ -139,18 +139,14 @@ def _fabric_values(case: Case, registry: Registry, domain, run: Runner | None):
     return stages.estimate_fabric(case, registry, Context(case.base_dir))
 
 
-def _load_values_once(case: Case, registry: Registry, domain, fabric) -> None:
-    """_load_values; inside a cached run (workbench.run.cache.reuse) not repeated for
-    sections and code that passed before."""
-    from workbench.run.cache import code_fingerprint, content_key, reusable
-
-    entry = registry.entries["fabric"].get(case.model.fabric.estimator)
-    versions = (code_fingerprint("workbench"),
-                code_fingerprint(entry.component.__module__) if entry else None)
-    key = content_key("validation", *[case.raw.get(s) or {} for s in
-                                      ("packing", "fabric", "domain", "loading", "probe")],
-                      base_dir=case.base_dir, versions=versions)
-    reusable("validation", key, lambda: _load_values(case, domain, fabric) or True)
+def _load_values_once(case: Case, domain, fabric, run: Runner | None) -> None:
+    """_load_values; in a cached run not repeated for sections and code that passed before
+    (a stage of the run's cache: the symbolic derivatives are the costly part)."""
+    if run is None:
+        _load_values(case, domain, fabric)
+        return
+    run.cached("validation", ("packing", "fabric", "domain", "loading", "probe"),
+               lambda: _load_values(case, domain, fabric) or True, kinds=("fabric",))
 
 
 def _load_values(case: Case, domain, fabric) -> None:
