@@ -178,7 +178,18 @@ class SmoothField:
             raise FabricError(f"kernel support {kernel.support:.4g} is too wide for the "
                               f"periodic box {self._box.lengths.tolist()} (needs 2·support ≤ "
                               "box side)")
-        self._search = NeighbourSearch(sites, self._box, kernel.support)
+        self._search_tree: NeighbourSearch | None = None
+
+    @property
+    def _search(self) -> NeighbourSearch:
+        # built on first evaluation, not pickled: a field read back from the stage cache
+        # costs no KD-tree (nor the scipy.spatial import) until it is evaluated
+        if self._search_tree is None:
+            self._search_tree = NeighbourSearch(self.sites, self._box, self.kernel.support)
+        return self._search_tree
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_search_tree": None}
 
     def _separation(self, p: np.ndarray, s: np.ndarray, axis: int) -> np.ndarray:
         """p - s along one axis (broadcast), the minimum image along a periodic one."""
