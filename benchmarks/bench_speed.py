@@ -310,12 +310,14 @@ def test_speed_claims():
     assert r["small_fd"]["cpu_min_s"] < 0.9 and r["small_fd"]["cpu_s"] < 1.0
     assert "sympy" not in r["small_fd"]["heavy_modules"]
     assert r["symbolic"]["again_s"] < 0.2 * r["symbolic"]["first_s"]
-    # 16-33 % measured: most of the second run's time outside the solve is importing
-    # scipy.spatial while the cached grain fabric (it holds a KD-tree) is read back (README)
-    assert r["packing (synthetic 80x80, loop fabric)"]["ratio"] < 0.4
-    assert r["manufactured (aniso-mms), mfem first"]["ratio"] < 0.2
+    # the second run reads the fabric, verdict, validation, loading and problem back and
+    # does only what the new solution needs (mfem's error evaluation, about 0.06 s): 1.7 %,
+    # 9.6 % and 1.6 % measured on a quiet machine (README)
+    for label in ("packing (synthetic 80x80, loop fabric)", "manufactured (aniso-mms)",
+                  "manufactured (aniso-mms), mfem first"):
+        assert r[label]["ratio"] < 0.2, label
     # nothing symbolic is redone, validation included: the second run does not even
-    # import sympy. (Its ratio stays above 20 %: mfem's own error evaluation, README.)
+    # import sympy
     assert r["manufactured (aniso-mms)"]["second"]["from_disk"] == [
         "fabric", "verdict", "validation", "loading", "fabric summary", "problem"]
     fr = r["factor_reuse"]

@@ -97,6 +97,40 @@ def _case(p: int, n: int, **solver) -> dict:
                        **solver}}
 
 
+@pytest.mark.parametrize("mesh", ["disk", "structured"])
+def test_affine_fast_path_gives_exact_hessians_and_agrees_with_the_general_path(mesh):
+    """A cubic is in V_3 on straight elements: the interpolant's ∇∇u is the cubic's own,
+    whichever path evaluates it (whole straight chunks take the per-element-J fast path;
+    per-point evaluation and chunks with curved elements take the general one)."""
+    if mesh == "disk":
+        mesher = GmshMesher(D.disk((0.3, 0.2), 1.0), 0.3)
+    else:
+        mesher = StructuredMesher(D.rectangle([0.0, 0.0, 2.0, 1.0]), 0.25, structured=True)
+    with mesher:
+        disc = Discretisation(mesher, 3)
+    x, y = disc.coords.T
+    coef = x**3 + 2 * x**2 * y - y**3 + 0.5 * x * y
+    R = np.array([[0.2, 0.3], [0.6, 0.1], [1 / 3, 1 / 3]])
+    straight = np.flatnonzero(~disc.curved_elem)
+    g, u, grad, hess = disc.fields(coef, straight, R, shared=True)
+    px, py = g.x[..., 0], g.x[..., 1]
+    exact = np.stack([6 * px + 4 * py, -6 * py, 4 * px + 0.5], axis=-1)
+    assert np.abs(hess - exact).max() < 1e-9
+    assert np.abs(u - (px**3 + 2 * px**2 * py - py**3 + 0.5 * px * py)).max() < 1e-12
+    assert np.abs(grad[..., 0] - (3 * px**2 + 4 * px * py + 0.5 * py)).max() < 1e-10
+    e = np.repeat(straight, len(R))
+    gp, up, gradp, hessp = disc.fields(coef, e, np.tile(R, (len(straight), 1)), shared=False)
+    assert np.allclose(gp.x, g.x.reshape(-1, 2), rtol=0, atol=1e-13)
+    assert np.abs(hessp - hess.reshape(-1, 3)).max() < 1e-9
+    assert np.allclose(gp.det, g.det.ravel(), rtol=1e-13)
+    if mesh == "disk":   # a chunk with curved elements goes the general way: same values
+        assert disc.curved_elem.any()
+        mixed = np.arange(disc.ne)
+        gm, _, _, hm = disc.fields(coef, mixed, R, shared=True)
+        assert np.abs(hm[straight] - hess).max() < 1e-9
+        assert np.allclose(gm.det[straight], g.det, rtol=1e-13)
+
+
 def test_dense_and_sparse_factorisations_agree(monkeypatch):
     dense = run_case(load_case(_case(6, 2)), write=False)
     assert dense.solution.info["factorisation"] == "dense"

@@ -37,10 +37,9 @@ def sigma_difference(a, b) -> float:
     num = den = 0.0
     for start in range(0, db.ne, 4096):
         e = np.arange(start, min(start + 4096, db.ne))
-        _, _, _, hb = db.fields(b.psi_coef, e, R, shared=True)
+        g, _, _, hb = db.fields(b.psi_coef, e, R, shared=True)
         _, _, _, ha = da.fields(a.psi_coef, e, R, shared=True)
-        B, dB, _ = db.basis.eval(R)
-        w = np.abs(db.geometry(e, B, dB, shared=True).det) * wq
+        w = np.abs(g.det) * wq
         sb = stress_from_hessian(hb) * FROBENIUS
         sa = stress_from_hessian(ha) * FROBENIUS
         num += float(np.sum(w[..., None] * (sa - sb) ** 2))

@@ -105,10 +105,8 @@ class MFEMSolution(Solution):
         R, wq = triangle_rule(2 * d.order + 4)
         pts, ws, ps, ss = [], [], [], []
         for e in _chunks(d.ne, 4096):
-            x, u, _, hess = d.fields(self.psi_coef, e, R, shared=True)
-            B, dB, _ = d.basis.eval(R)
-            g = d.geometry(e, B, dB, shared=True)
-            pts.append(x.reshape(-1, 2))
+            g, u, _, hess = d.fields(self.psi_coef, e, R, shared=True)
+            pts.append(g.x.reshape(-1, 2))
             ws.append((np.abs(g.det) * wq).ravel())
             ps.append(u.ravel())
             ss.append(stress_from_hessian(hess.reshape(-1, 3)))
@@ -119,7 +117,8 @@ class MFEMSolution(Solution):
         d = self.disc
         n = max(d.order, 2)
         R, tris = lattice(n)
-        x, u, _, hess = d.fields(self.psi_coef, np.arange(d.ne), R, shared=True)
+        g, u, _, hess = d.fields(self.psi_coef, np.arange(d.ne), R, shared=True)
+        x = g.x
         cells = (tris[None, :, :] + len(R) * np.arange(d.ne)[:, None, None]).reshape(-1, 3)
         return SampleMesh(x.reshape(-1, 2), [("triangle", cells)], u.ravel(),
                           stress_from_hessian(hess.reshape(-1, 3)))

@@ -231,6 +231,16 @@ def inv2(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inv, det
 
 
+def _physical_hessian(corr: np.ndarray, Ji: np.ndarray) -> np.ndarray:
+    """(xx, yy, xy) of J^{-T} Ĥ J^{-1} from the reference Hessian Ĥ (ξξ, ξη, ηη) (..., 3),
+    written out entry by entry (batched 2×2 matmuls are several times slower)."""
+    a, b, c, d = Ji[..., 0, 0], Ji[..., 0, 1], Ji[..., 1, 0], Ji[..., 1, 1]
+    h0, h1, h2 = corr[..., 0], corr[..., 1], corr[..., 2]
+    return np.stack([a * a * h0 + 2 * a * c * h1 + c * c * h2,
+                     b * b * h0 + 2 * b * d * h1 + d * d * h2,
+                     a * b * h0 + (a * d + b * c) * h1 + c * d * h2], axis=-1)
+
+
 class Discretisation:
     """The order-p H1 space on a (curved) triangle mesh: numbering, nodes, boundary."""
 
@@ -379,13 +389,16 @@ class Discretisation:
         return Geometry(x, J, Jinv, det)
 
     def fields(self, coef: np.ndarray, elems: np.ndarray, R: np.ndarray,
-               shared: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """x, u, ∇u and ∇∇u (xx, yy, xy) of the FE function with dof values coef.
+               shared: bool) -> tuple[Geometry, np.ndarray, np.ndarray, np.ndarray]:
+        """Geometry, u, ∇u and ∇∇u (xx, yy, xy) of the FE function with dof values coef.
 
         The physical Hessian of a curved element (docs/theory.md §1: σ from ∇∇ψ):
-        ∇∇u = J^{-T} (∇̂∇̂u - Σ_d (∂u/∂x_d) ∇̂∇̂x_d) J^{-1}.
+        ∇∇u = J^{-T} (∇̂∇̂u - Σ_d (∂u/∂x_d) ∇̂∇̂x_d) J^{-1}; on a straight element the map is
+        affine, ∇̂∇̂x = 0 and J is one matrix per element (the fast path of ``shared``).
         """
         B, dB, HB = self.basis.eval(R)
+        if shared and not self.curved_elem[elems].any():
+            return self._affine_fields(coef, elems, R, B, dB, HB)
         g = self.geometry(elems, B, dB, shared)
         ue = coef[self.dofs[elems]]
         Xe = self.X[elems]
@@ -409,11 +422,27 @@ class Discretisation:
         Ji = g.Jinv
         grad = Ji[..., 0, :] * gref[..., 0, None] + Ji[..., 1, :] * gref[..., 1, None]
         corr = href - (grad[..., 0, None] * hx[..., 0, :] + grad[..., 1, None] * hx[..., 1, :])
-        Hr = np.stack([np.stack([corr[..., 0], corr[..., 1]], -1),
-                       np.stack([corr[..., 1], corr[..., 2]], -1)], -2)
-        H = np.matmul(np.swapaxes(Ji, -1, -2), np.matmul(Hr, Ji))
-        hess = np.stack([H[..., 0, 0], H[..., 1, 1], H[..., 0, 1]], axis=-1)
-        return g.x, u, grad, hess
+        return g, u, grad, _physical_hessian(corr, Ji)
+
+    def _affine_fields(self, coef, elems, R, B, dB, HB):
+        """:meth:`fields` on straight elements at shared points: J from the vertices."""
+        V = self.X[elems, :3]                                            # (e, 3, 2)
+        J = np.stack([V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]], axis=-1)     # (e, 2, 2)
+        Ji, det = inv2(J)
+        lam = self.basis.node_lam
+        x = np.matmul(barycentric(R)[None], V)                            # (e, r, 2)
+        ue = coef[self.dofs[elems]]
+        ue_h = ue - ue[:, :3] @ lam.T        # the affine part: exact zero Hessian (see fields)
+        u = ue @ B.T
+        gref = np.stack([ue @ dB[:, :, a].T for a in range(2)], axis=-1)  # (e, r, 2)
+        href = np.stack([ue_h @ HB[:, :, c].T for c in range(3)], axis=-1)
+        grad = np.matmul(gref, Ji)                                        # (e, r, 2)
+        r = B.shape[0]
+        shape = (len(elems), r)
+        g = Geometry(x, np.broadcast_to(J[:, None], shape + (2, 2)),
+                     np.broadcast_to(Ji[:, None], shape + (2, 2)),
+                     np.broadcast_to(det[:, None], shape))
+        return g, u, grad, _physical_hessian(href, Ji[:, None])
 
     def locate(self, points: np.ndarray, tree=None, k: int = 12
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
