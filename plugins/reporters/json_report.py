@@ -12,14 +12,16 @@ import numpy as np
 from workbench import Reporter, hookimpl
 from workbench.run.outputs import atomic_write_text
 
+_PLAIN = (float, int, bool, str, type(None))
+
 
 def _clean(obj):
     """JSON-safe copy: numpy scalars to Python, non-finite floats to null."""
     if isinstance(obj, dict):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        if all(type(v) is float or v is None for v in obj):   # long maps: no call per item
-            return [v if v is not None and math.isfinite(v) else None for v in obj]
+        if all(type(v) in _PLAIN for v in obj):   # long maps: no call per item
+            return [None if type(v) is float and not math.isfinite(v) else v for v in obj]
         return [_clean(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _clean(obj.tolist())
@@ -30,12 +32,29 @@ def _clean(obj):
     return obj
 
 
+def dumps(obj, indent: int = 2, level: int = 0) -> str:
+    """JSON text with objects indented and each list of plain values on one line.
+
+    Python's json indents only through its pure-Python encoder, about ten times slower than
+    the C one: on the verdict's maps (10⁴ numbers) that was most of a small run's report."""
+    inner = " " * (indent * (level + 1))
+    if isinstance(obj, dict) and obj:
+        items = (f"{inner}{json.dumps(k)}: {dumps(v, indent, level + 1)}"
+                 for k, v in obj.items())
+    elif isinstance(obj, list) and any(isinstance(v, dict | list) for v in obj):
+        items = (inner + dumps(v, indent, level + 1) for v in obj)
+    else:
+        return json.dumps(obj, allow_nan=False)
+    braces = "{}" if isinstance(obj, dict) else "[]"
+    return braces[0] + "\n" + ",\n".join(items) + "\n" + " " * (indent * level) + braces[1]
+
+
 class JSONReporter(Reporter):
     name = "json"
     description = "report.json: verdict, classification, solver, errors, stage seconds"
 
     def write(self, result, outdir: Path, params) -> list[Path]:
-        text = json.dumps(_clean(result.report()), indent=2)
+        text = dumps(_clean(result.report()))
         return [atomic_write_text(Path(outdir) / "report.json", text + "\n")]
 
 
