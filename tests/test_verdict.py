@@ -121,6 +121,35 @@ def test_wavenumbers_match_a_brute_force_direction_scan():
         assert k[p] == pytest.approx(ref, rel=1e-3, abs=1e-9)
 
 
+def test_points_where_the_fabric_does_not_vary_skip_the_scan_with_the_same_numbers():
+    """∇F = 0 and ΔF = 0 at half the points: the scan (wavenumbers) gives k* = 0 there,
+    ℓ_F = ∞ and no gradient weight, and so does the shortcut."""
+    rng = np.random.default_rng(4)
+    n = 20
+    A = rng.normal(size=(n, 2, 2))
+    F = A @ A.transpose(0, 2, 1) + 0.5 * np.eye(2)
+    D = rng.normal(size=(n, 2, 2))
+    D = D + D.transpose(0, 2, 1)
+    G = rng.normal(size=(n, 2, 2, 2))
+    G = G + G.transpose(0, 1, 3, 2)
+    D[::2], G[::2] = 0.0, 0.0
+    full = wavenumbers(FabricSample(F, np.zeros((n, 2)), D, G), G)
+    assert np.all(full["k"][::2] == 0) and np.all(full["k_without_gradient"][::2] == 0)
+    assert np.all(full["gradient_weight"][::2] == 0)
+    assert np.all(np.isinf(full["variation_length"][::2]))
+
+    class Frozen:
+        def laplacian_noise(self, points):
+            return 0.0
+
+    from workbench.continuum.prediction import predict
+
+    numbers, arrays = predict(Frozen(), FabricSample(F, np.zeros((n, 2)), D, G),
+                              np.zeros((n, 2)), np.ones(n, bool), 10.0, 0.0, 0.05)
+    assert np.array_equal(arrays["k_star"], full["k"])
+    assert np.array_equal(arrays["k_star_without_gradient"], full["k_without_gradient"])
+
+
 def test_generalised_eigenvalue_matches_scipy():
     from scipy.linalg import eigh
 

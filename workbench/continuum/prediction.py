@@ -142,7 +142,11 @@ def predict(fabric: FabricField, fs: FabricSample, points: np.ndarray, definite:
     n = len(points)
     k = {key: np.zeros(n) for key in ("k", "k_without_gradient", "gradient_weight",
                                       "variation_length")}
-    idx = np.nonzero(definite)[0]
+    # where ∇F = 0 and ΔF = 0 the forms b and c vanish: k* = 0 and ℓ_F = ∞ exactly, no
+    # direction scan needed (a constant fabric skips it everywhere)
+    varies = (G != 0).any(axis=(1, 2, 3)) | (fs.lap != 0).any(axis=(1, 2))
+    k["variation_length"][definite & ~varies] = np.inf
+    idx = np.nonzero(definite & varies)[0]
     for lo in range(0, len(idx), CHUNK):   # (points × directions) arrays stay small
         sel = idx[lo:lo + CHUNK]
         sub = FabricSample(fs.F[sel], fs.div[sel], fs.lap[sel])
