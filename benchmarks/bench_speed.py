@@ -13,8 +13,9 @@ Prints
 
 4. reuse inside the solve: the fd factorisation when only the loads change (same process),
    the mfem mesh when only the loads change (a new process, the mesh read from disk), and
-   what storing an LU factorisation on disk would give (factorising again against reading
-   L, U and the permutations back and solving by sparse triangular substitution).
+   what the on-disk factorisation store (off unless STRESSGEO_FACTOR_DISK_SECONDS is set)
+   gives: factorising again against writing L, U and the permutations to the stage cache,
+   reading them back and solving by sparse triangular substitution.
 
 The whole-process runs remove PYTHONDONTWRITEBYTECODE from their environment, so that, as in
 a plain Python, the warm-up run leaves the project's bytecode cached (without it every run
@@ -194,17 +195,18 @@ def mesh_reuse() -> dict:
     return {"mesh_s": [rows[0][0], rows[1][0]], "from_disk": rows[1][1]}
 
 
-def factor_storage(hs=(0.02, 0.01)) -> list[dict]:
-    """Per fd grid of aniso-mms: seconds to factorise, the size of L, U and the permutations
-    pickled, and seconds to read them back and solve by sparse triangular substitution."""
-    import pickle
-
+def factor_storage(hs=(0.02, 0.01, 0.007)) -> list[dict]:
+    """Per fd grid of aniso-mms: seconds to factorise, to write the factors to a stage cache
+    on disk (what ``STRESSGEO_FACTOR_DISK_SECONDS`` turns on) and to read them back and
+    solve by sparse triangular substitution, and the entry's size."""
     import numpy as np
     import scipy.sparse.linalg as spla
     from stressgeo_plugins.backends import fd
 
     from workbench import load_case
     from workbench.run import stages
+    from workbench.run.cache import DiskCache
+    from workbench.run.factors import StoredFactors
     from workbench.run.runner import Runner
 
     case = load_case(ROOT / "cases" / "aniso-mms.toml")
@@ -219,30 +221,32 @@ def factor_storage(hs=(0.02, 0.01)) -> list[dict]:
         seen["A"] = A
         return spla.splu(A, **kw)
 
-    for h in hs:
-        orig, fd.splu = fd.splu, spy
-        try:
-            fd.FiniteDifferenceBackend().solve(problem, fd.FDParams(h=h))
-        finally:
-            fd.splu = orig
-        A = seen["A"]
-        b = np.random.default_rng(0).normal(size=A.shape[0])
-        t0 = time.perf_counter()
-        lu = spla.splu(A)
-        x = lu.solve(b)
-        refactor = time.perf_counter() - t0
-        blob = pickle.dumps((lu.L.tocsr(), lu.U.tocsr(), lu.perm_r, lu.perm_c), protocol=5)
-        t0 = time.perf_counter()
-        L, U, pr, pc = pickle.loads(blob)
-        y = np.empty_like(b)
-        y[pr] = b           # Pr A Pc = L U
-        z = spla.spsolve_triangular(U, spla.spsolve_triangular(L, y, lower=True,
-                                                                unit_diagonal=True),
-                                    lower=False)
-        stored = time.perf_counter() - t0
-        rows.append({"h": h, "unknowns": A.shape[0], "factorise_s": refactor,
-                     "stored_mb": len(blob) / 1e6, "read_and_substitute_s": stored,
-                     "same": float(np.abs(z[pc] - x).max() / np.abs(x).max())})
+    with tempfile.TemporaryDirectory() as tmp:
+        disk = DiskCache(Path(tmp))
+        key = "0" * 64
+        for h in hs:
+            orig, fd.splu = fd.splu, spy
+            try:
+                fd.FiniteDifferenceBackend().solve(problem, fd.FDParams(h=h))
+            finally:
+                fd.splu = orig
+            A = seen["A"]
+            b = np.random.default_rng(0).normal(size=A.shape[0])
+            t0 = time.perf_counter()
+            lu = spla.splu(A)
+            x = lu.solve(b)
+            refactor = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            disk.put(key, StoredFactors.of(lu))
+            write = time.perf_counter() - t0
+            size = disk._path(key).stat().st_size
+            t0 = time.perf_counter()
+            z = disk.get(key).solve(b)
+            stored = time.perf_counter() - t0
+            rows.append({"h": h, "unknowns": A.shape[0], "factorise_s": refactor,
+                         "write_s": write, "stored_mb": size / 1e6,
+                         "read_and_substitute_s": stored,
+                         "same": float(np.abs(z - x).max() / np.abs(x).max())})
     return rows
 
 
@@ -290,9 +294,9 @@ def main() -> dict:
     fs = factor_storage()
     for row in fs:
         print(f"fd factors on disk? {row['unknowns']} unknowns: factorise and solve "
-              f"{row['factorise_s']:.3f} s; L, U, permutations {row['stored_mb']:.0f} MB, "
-              f"read back and substituted {row['read_and_substitute_s']:.3f} s "
-              f"(relative difference {row['same']:.1e})")
+              f"{row['factorise_s']:.3f} s; write L, U, permutations {row['write_s']:.3f} s "
+              f"({row['stored_mb']:.0f} MB), read back and substitute "
+              f"{row['read_and_substitute_s']:.3f} s (relative difference {row['same']:.1e})")
     out.update(factor_reuse=fr, mesh_reuse=mr, factor_storage=fs)
     return out
 

@@ -146,3 +146,98 @@ def test_the_factor_store_keeps_its_count_and_memory_budget(fresh, monkeypatch):
         monkeypatch.setenv("STRESSGEO_FACTOR_CACHE_MB", "1e-9")   # nothing fits
         factors.clear()
         assert factors.splu(mats[1]) is not factors.splu(mats[1])
+
+
+def test_stored_factors_solve_as_superlu_does():
+    """L, U and the permutations (the disk form) solve A x = b and Aᵀ x = b as SuperLU does,
+    for one right-hand side or several, also after a pickle round trip."""
+    import pickle
+
+    import scipy.sparse.linalg as spla
+
+    rng = np.random.default_rng(0)
+    n = 200
+    A = (sps.random(n, n, density=0.03, random_state=1) + 3 * sps.eye(n)).tocsc()
+    lu = spla.splu(A)
+    stored = pickle.loads(pickle.dumps(factors.StoredFactors.of(lu)))
+    assert stored.nnz == lu.nnz and stored.shape == A.shape
+    b, B = rng.normal(size=n), rng.normal(size=(n, 3))
+    for rhs in (b, B):
+        np.testing.assert_allclose(stored.solve(rhs), lu.solve(rhs), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(stored.solve(rhs, trans="T"), lu.solve(rhs, trans="T"),
+                                   rtol=0, atol=1e-13)
+    assert np.abs(A @ stored.solve(b) - b).max() < 1e-12
+    assert np.abs(A.T @ stored.solve(b, trans="T") - b).max() < 1e-12
+
+
+def _factor_entries(tmp_path) -> int:
+    """Disk-cache entries holding factors (each file read back through the cache)."""
+    return sum(isinstance(stage_cache.disk.get(p.stem), factors.StoredFactors)
+               for p in (tmp_path / "cache").rglob("*.pickle"))
+
+
+def test_slow_factorisations_come_back_from_disk_in_a_new_process(fresh, tmp_path,
+                                                                  monkeypatch):
+    """A factorisation slower than the threshold is written; a new process (memory cleared)
+    with other loads reads it back from disk and solves to rounding what a fresh solve gives;
+    under the threshold or over the size budget nothing is written."""
+    monkeypatch.setenv("STRESSGEO_FACTOR_DISK_SECONDS", "1e9")   # nothing is that slow
+    _run(FD)
+    assert _factor_entries(tmp_path) == 0
+    factors.clear()
+    stage_cache.clear(disk=False)
+    monkeypatch.setenv("STRESSGEO_FACTOR_DISK_SECONDS", "0")
+    monkeypatch.setenv("STRESSGEO_FACTOR_DISK_MB", "0")          # too large for the budget
+    _run(_with(FD, "loading", stress={"xx": 0.5, "yy": 2.0, "xy": 0.3}))
+    assert _factor_entries(tmp_path) == 0
+    monkeypatch.delenv("STRESSGEO_FACTOR_DISK_MB")
+    factors.clear()
+    stage_cache.clear(disk=False)
+    _run(_with(FD, "loading", stress={"xx": 0.7, "yy": 2.0, "xy": 0.3}))
+    assert _factor_entries(tmp_path) == 1
+    factors.clear()
+    stage_cache.clear(disk=False)                                # as in a new process
+    changed = _with(FD, "loading", stress={"xx": -3.0, "yy": 0.5, "xy": 1.0})
+    again = _run(changed)
+    assert "factorisation" in again.extra["cached_on_disk"]
+    ref = _run(changed, cache=False)
+    q, r = again.solution.quadrature(), ref.solution.quadrature()
+    np.testing.assert_allclose(q.psi, r.psi, rtol=1e-12, atol=1e-12 * np.abs(r.psi).max())
+    np.testing.assert_allclose(q.stress, np.tile([-3.0, 0.5, 1.0], (len(q.psi), 1)),
+                               atol=1e-9)
+
+
+def test_mfem_superlu_factors_from_disk_give_the_same_condition_estimate(fresh, monkeypatch):
+    """mfem's SuperLU systems (above the dense limit) read back from disk: same errors to
+    rounding and the same 1-norm condition estimate (it solves with Aᵀ too)."""
+    pytest.importorskip("mfem")
+    pytest.importorskip("gmsh")
+    monkeypatch.setenv("STRESSGEO_FACTOR_DISK_SECONDS", "0")
+    case = _with(MFEM, "solver", h=0.3)
+    first = _run(case)
+    assert first.solution.info["factorisation"] == "superlu"
+    factors.clear()
+    stage_cache.clear(disk=False)
+    changed = _with(case, "loading", psi="x**2*y + sin(x)")
+    again = _run(changed)
+    assert "factorisation" in again.extra["cached_on_disk"]
+    assert again.solution.info["factorisation"] == "superlu"
+    ref = _run(changed, cache=False)
+    assert again.errors["sigma_l2_rel"] == pytest.approx(ref.errors["sigma_l2_rel"], rel=1e-8)
+    assert again.solution.info["condition_estimate"] == pytest.approx(
+        ref.solution.info["condition_estimate"], rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["STRESSGEO_FACTOR_CACHE_MB", "STRESSGEO_FACTOR_DISK_SECONDS"])
+def test_a_bad_budget_in_the_environment_is_one_clear_error(fresh, monkeypatch, capsys,
+                                                             tmp_path, name):
+    from pathlib import Path
+
+    from workbench.run.cli import main
+
+    monkeypatch.setenv(name, "lots")
+    case = Path(__file__).resolve().parents[1] / "cases" / "uniform-compression.toml"
+    assert main(["run", str(case), "-q", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert f"environment variable {name} = 'lots': expected a number >= 0" in err
+    assert "Traceback" not in err

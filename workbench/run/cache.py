@@ -87,6 +87,24 @@ def content_key(stage: str, *sections: dict, base_dir: Path, versions: tuple = (
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def env_number(name: str, default: float) -> float:
+    """A non-negative number from the environment variable ``name`` (``default`` when unset);
+    anything else is an error naming the variable."""
+    text = os.environ.get(name)
+    if text is None:
+        return float(default)
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0:
+        from workbench.errors import StressgeoError
+
+        raise StressgeoError(f"environment variable {name} = {text!r}: expected a number "
+                             ">= 0")
+    return value
+
+
 def cache_dir() -> Path:
     """Where the on-disk stage cache lives (see the module docstring)."""
     env = os.environ.get("STRESSGEO_CACHE_DIR")
@@ -157,7 +175,7 @@ class DiskCache:
     def prune(self, max_bytes: int | None = None) -> None:
         """Delete the least recently used entries beyond the size budget."""
         if max_bytes is None:
-            max_bytes = int(float(os.environ.get("STRESSGEO_CACHE_MAX_MB", 4096)) * 2**20)
+            max_bytes = int(env_number("STRESSGEO_CACHE_MAX_MB", 4096) * 2**20)
         try:
             files = [(p.stat(), p) for p in self.directory.glob("*/*.pickle")]
         except OSError:
