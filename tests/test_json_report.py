@@ -13,7 +13,7 @@ from stressgeo_plugins.reporters.json_report import _clean, dumps
 
 def test_dumps_equals_the_standard_library_and_keeps_lists_on_one_line():
     obj = {"a": 1, "b": {"c": [1.5, None, True, "x"], "d": {}, "e": []},
-           "maps": {"x": list(np.linspace(0, 1, 50)), "inside": [True, False] * 20},
+           "maps": {"x": np.linspace(0, 1, 50).tolist(), "inside": [True, False] * 20},
            "warnings": [{"stage": "solve", "text": "w"}, [1, 2]], "s": "é\n"}
     text = dumps(obj)
     assert json.loads(text) == obj

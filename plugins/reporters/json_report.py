@@ -12,7 +12,17 @@ import numpy as np
 from workbench import Reporter, hookimpl
 from workbench.run.outputs import atomic_write_text
 
-_PLAIN = (float, int, bool, str, type(None))
+_PLAIN = frozenset((float, int, bool, str, type(None)))
+
+
+def _plain(items) -> bool:
+    """Every item a JSON scalar (the type test runs in C: the maps hold 10⁴ items)."""
+    return set(map(type, items)) <= _PLAIN
+
+
+def _finite(items: list) -> list:
+    """items with non-finite floats as None."""
+    return [None if type(v) is float and not math.isfinite(v) else v for v in items]
 
 
 def _clean(obj):
@@ -20,8 +30,12 @@ def _clean(obj):
     if isinstance(obj, dict):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        if all(type(v) in _PLAIN for v in obj):   # long maps: no call per item
-            return [None if type(v) is float and not math.isfinite(v) else v for v in obj]
+        if _plain(obj):   # long maps: no call per item
+            try:
+                json.dumps(obj, allow_nan=False)   # the C encoder's check: all finite
+                return list(obj)
+            except ValueError:
+                return _finite(obj)
         return [_clean(v) for v in obj]
     if isinstance(obj, np.ndarray):
         return _clean(obj.tolist())
@@ -41,7 +55,7 @@ def dumps(obj, indent: int = 2, level: int = 0) -> str:
     if isinstance(obj, dict) and obj:
         items = (f"{inner}{json.dumps(k)}: {dumps(v, indent, level + 1)}"
                  for k, v in obj.items())
-    elif isinstance(obj, list) and any(isinstance(v, dict | list) for v in obj):
+    elif isinstance(obj, list) and not _plain(obj):
         items = (inner + dumps(v, indent, level + 1) for v in obj)
     else:
         return json.dumps(obj, allow_nan=False)
