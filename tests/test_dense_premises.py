@@ -138,23 +138,31 @@ def test_skill_against_isotropic_elasticity_over_seeds():
 
 
 def test_fair_comparison_on_the_dense_packing_has_no_boundary_band_excess():
-    """A dense packing (homogeneous) loaded uniformly through its walls, with the grains' own
+    """Dense packings (homogeneous) loaded uniformly through their walls, with the grains' own
     forces, against the applied stress (the continuum answer for any constant fabric).
     Treated alike, the band next to the walls is no worse than the interior (within 20 %);
     untreated, the truncation alone makes it much worse; the renormalised grain mean is the
-    applied stress."""
-    p = make_dense(size=[24.0, 24.0], seed=3, stress=[0.5, 1.0, 0.0], mu=1.0)
-    net = build_network(p)
-    w, _ = resolve_width(net, 100.0, None)
-    sol = fm.forces_from_file(net, mu=p.mu)
+    applied stress. Pooled over four packings: one packing's band/interior ratio scatters
+    (0.64-1.23 over seeds 0-5 on one machine, and a packing's LP forces differ between CPUs),
+    the pooled ratio does not (0.97 there)."""
     applied = np.array([0.5, 1.0, 0.0])
-    c = compare_stress(sol, make_kernel("gaussian", w), lambda q: np.tile(applied, (len(q), 1)),
-                       rectangle([0.0, 0.0, 24.0, 24.0]), samples=30)
-    bands = [b["sigma_l2_rel"] for b in c["by_distance_from_boundary"]]
-    raw = [b["sigma_l2_rel"] for b in c["untreated"]["by_distance_from_boundary"]]
-    print("dense fair bands", np.round(bands, 3), "untreated", np.round(raw, 3),
-          "grain mean", np.round(c["mean_discrete"], 3))
-    assert len(bands) >= 3 and c["by_distance_from_boundary"][0]["from_widths"] == 0.0
-    assert bands[0] <= 1.2 * bands[-1]
-    assert raw[0] > 1.5 * raw[-1]
-    np.testing.assert_allclose(c["mean_discrete"], applied, atol=0.02)
+    bands, raw = [], []
+    for seed in range(4):
+        p = make_dense(size=[24.0, 24.0], seed=seed, stress=list(applied), mu=1.0)
+        net = build_network(p)
+        w, _ = resolve_width(net, 100.0, None)
+        sol = fm.forces_from_file(net, mu=p.mu)
+        c = compare_stress(sol, make_kernel("gaussian", w),
+                           lambda q: np.tile(applied, (len(q), 1)),
+                           rectangle([0.0, 0.0, 24.0, 24.0]), samples=30)
+        assert len(c["by_distance_from_boundary"]) >= 3
+        assert c["by_distance_from_boundary"][0]["from_widths"] == 0.0
+        bands.append([b["sigma_l2_rel"] for b in c["by_distance_from_boundary"]])
+        raw.append([b["sigma_l2_rel"] for b in c["untreated"]["by_distance_from_boundary"]])
+        np.testing.assert_allclose(c["mean_discrete"], applied, atol=0.02)
+    n = min(map(len, bands))
+    band = np.mean([b[:n] for b in bands], axis=0)
+    untreated = np.mean([r[:n] for r in raw], axis=0)
+    print("dense fair bands (mean of 4)", np.round(band, 3), "untreated", np.round(untreated, 3))
+    assert band[0] <= 1.2 * band[-1]
+    assert untreated[0] > 1.5 * untreated[-1]
