@@ -204,15 +204,11 @@ def _reference_kernels(basis, rule: int, Jinv: np.ndarray, det: np.ndarray, F: n
 def reference_matrices(basis, rule: int) -> tuple[np.ndarray, np.ndarray]:
     """The order's reference mass matrix and the four ∫ ∂̂_a φ_k ∂̂_b φ_l (a, b = ξ, η) as
     rows of (4, nd²), computed once per order and rule."""
-    key = ("reference", rule)
-    if key not in basis._tables:
+    def make():
         _, w, B, dB, _ = basis.at_rule(rule)
-        Mref = (B.T * w) @ B
-        K = np.einsum("r,rka,rlb->abkl", w, dB, dB).reshape(4, -1)
-        for arr in (Mref, K):
-            arr.flags.writeable = False
-        basis._tables[key] = (Mref, K)
-    return basis._tables[key]
+        return (B.T * w) @ B, np.einsum("r,rka,rlb->abkl", w, dB, dB).reshape(4, -1)
+
+    return basis.table(("reference", rule), make)
 
 
 def _quadrature_kernels(B, dB, W, Jinv, F, div):
@@ -267,12 +263,9 @@ def _edge_tables(basis, le: int, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """Basis values and gradients at the Gauss points t of local edge le (once per order)."""
     from .mfem_fe import LOCAL_EDGES, REF_VERTICES
 
-    key = ("edge", le, len(t))
-    if key not in basis._tables:
-        i, j = LOCAL_EDGES[le]
-        Bs, dBs, _ = basis.eval(REF_VERTICES[i] + t[:, None] * (REF_VERTICES[j] - REF_VERTICES[i]))
-        basis._tables[key] = (Bs, dBs)
-    return basis._tables[key]
+    i, j = LOCAL_EDGES[le]
+    return basis.table(("edge", le, len(t)), lambda: basis.eval(
+        REF_VERTICES[i] + t[:, None] * (REF_VERTICES[j] - REF_VERTICES[i]))[:2])
 
 
 def global_matrix(disc, Ke: np.ndarray):

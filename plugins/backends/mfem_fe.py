@@ -109,18 +109,25 @@ class TriangleBasis:
             if not np.allclose(t, 1.0 - t[::-1], atol=1e-12):  # pragma: no cover
                 raise ValueError("edge nodes not symmetric: edge dofs cannot be shared")
             self.edge_inner.append(k)
-        self._tables: dict[int, tuple[np.ndarray, ...]] = {}
+        self._tables: dict[object, tuple[np.ndarray, ...]] = {}
+
+    def table(self, key, make) -> tuple[np.ndarray, ...]:
+        """The arrays ``make()`` returns, computed once per basis (that is, per order) and
+        key and kept read-only: quadrature tables, reference matrices, edge tables."""
+        if key not in self._tables:
+            arrays = tuple(make())
+            for a in arrays:
+                a.flags.writeable = False
+            self._tables[key] = arrays
+        return self._tables[key]
 
     def at_rule(self, rule_order: int) -> tuple[np.ndarray, ...]:
-        """(R, w, B, dB, HB): the triangle rule of that order and the basis tables there,
-        computed once per order (read-only arrays)."""
-        if rule_order not in self._tables:
+        """(R, w, B, dB, HB): the triangle rule of that order and the basis tables there."""
+        def make():
             R, w = triangle_rule(rule_order)
-            tabs = (R, w, *self.eval(R))
-            for a in tabs:
-                a.flags.writeable = False
-            self._tables[rule_order] = tabs
-        return self._tables[rule_order]
+            return (R, w, *self.eval(R))
+
+        return self.table(("rule", rule_order), make)
 
     def _nodal_coefficients(self) -> np.ndarray:
         """inv(V) of the Vandermonde matrix V of the modes at the nodes, refined by two
