@@ -19,8 +19,8 @@ import numpy as np
 
 from workbench.errors import SolverError
 from workbench.geometry.boundary import boundary_edges
-from workbench.geometry.domain import Arc, Domain, polygon_area
-from workbench.run.sizes import within_mesh_time_limit
+from workbench.geometry.domain import Arc, Domain
+from workbench.run.sizes import estimate_triangles, within_mesh_time_limit
 
 #: meshes expected to have fewer triangles (about 0.25 s of gmsh) are made in this process:
 #: enforcing the meshing time limit in a child process costs about 10 ms of CPU per mesh
@@ -110,12 +110,11 @@ class GmshMesher:
 
     def _small(self) -> bool:
         """A shape without refine points whose mesh has fewer than IN_PROCESS_TRIANGLES
-        triangles (about 2.3 A / h²): its meshing time is bounded, and a child process
-        would cost more than it saves."""
+        triangles: its meshing time is bounded, and a child process would cost more than it
+        saves."""
         if self.domain.shape == "file" or self.refine:
             return False
-        area = abs(polygon_area(self.domain.outline(0)))
-        return 2.3 * area / self.h**2 < IN_PROCESS_TRIANGLES
+        return estimate_triangles(self.domain, self.h) < IN_PROCESS_TRIANGLES
 
     def _start(self) -> None:
         import gmsh

@@ -50,20 +50,26 @@ def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
 
 
+def estimate_triangles(domain, h: float) -> float:
+    """Triangles of a mesh of size h over the domain: about 2.3 A / h², A its area without
+    the holes (gmsh's frontal meshing, measured)."""
+    from workbench.geometry.domain import polygon_area
+
+    area = abs(polygon_area(domain.outline(0)))
+    for k in range(1, len(domain.loops)):
+        area -= abs(polygon_area(domain.outline(k)))
+    return 2.3 * area / h**2
+
+
 def estimate_unknowns(backend, domain, params) -> int:
     """Unknowns of the solve of this backend on this domain, before meshing."""
     if isinstance(backend, SizedBackend):
         return int(backend.estimate_unknowns(domain, params))
-    from workbench.geometry.domain import polygon_area
-
     h = float(getattr(params, "h", 0.0) or 0.0)
     if not h > 0:
         return 0
     order = int(getattr(params, "order", 2) or 2)
-    area = abs(polygon_area(domain.outline(0)))
-    for k in range(1, len(domain.loops)):
-        area -= abs(polygon_area(domain.outline(k)))
-    return int(min(2.3 * order**2 * area / h**2, 1e18))
+    return int(min(order**2 * estimate_triangles(domain, h), 1e18))
 
 
 def check_solve_size(unknowns: int, limit: int, file: str) -> None:
