@@ -58,8 +58,10 @@ def test_tiled_kernel_sums_equal_all_pairs(kernel, periodic):
     np.testing.assert_allclose(gA, G[:, 1:], atol=1e-13 * scale[1])
     np.testing.assert_allclose(lB, Lap[:, 0], atol=1e-13 * scale[2])
     np.testing.assert_allclose(lA, Lap[:, 1:], atol=1e-13 * scale[2])
-    # values alone: the same numerator and denominator
-    np.testing.assert_allclose(f.value(pts), S[:, 1:] / S[:, :1], rtol=1e-12)
+    # values alone: the same numerator and denominator (the values are signed, so a quotient
+    # near zero is a cancellation: absolute to the field's scale, as the sums above)
+    ratio = S[:, 1:] / S[:, :1]
+    np.testing.assert_allclose(f.value(pts), ratio, rtol=1e-12, atol=1e-12 * np.abs(ratio).max())
 
 
 def _crossings_all_pairs(p, b, i, j, box):
