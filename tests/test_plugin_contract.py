@@ -7,10 +7,11 @@ from __future__ import annotations
 import subprocess
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import pytest
 
-from workbench import FabricEstimator, PackingSource, hookimpl, load_case, run_case
+from workbench import Backend, FabricEstimator, PackingSource, hookimpl, load_case, run_case
 from workbench.errors import PluginError
 from workbench.plugin import registry as reg
 from workbench.plugin.capabilities import AveragingEstimator, FileImporter, GrainFabric
@@ -300,3 +301,103 @@ def test_the_core_imports_no_plugin_module():
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
                 [node.module or ""] if isinstance(node, ast.ImportFrom) else []
             assert not any(n.startswith("stressgeo_plugins") for n in names), path
+
+
+def _builtin_entry_points():
+    return [ep for ep in metadata.entry_points(group=reg.ENTRY_POINT_GROUP)
+            if ep.dist is not None and ep.dist.metadata["Name"] == reg.BUILTIN_DISTRIBUTION]
+
+
+def test_built_in_entry_points_declare_exactly_the_component_they_provide():
+    """Each built-in entry point is named <component>-<kind> and its module provides that
+    component and no other (so importing it on first use finds exactly what was asked for);
+    only the domain readers, needed together, go by another name and load at once."""
+    seen = set()
+    for ep in _builtin_entry_points():
+        pm = reg.make_plugin_manager()
+        plugin = ep.load()
+        pm.register(plugin, name=ep.name)
+        r = Registry()
+        r.collect(pm, {})
+        provided = [(e.kind, e.name) for e in r.all()]
+        declared = reg._declared(ep, f"{reg.BUILTIN_DISTRIBUTION} 0")
+        if declared is None:
+            assert {k for k, _ in provided} == {"domain"}, ep.name
+        else:
+            assert provided == [declared], ep.name
+        seen.update(provided)
+    assert ("backend", "fd") in seen and ("packing", "lammps-dump") in seen
+
+
+def test_a_run_imports_only_the_built_in_plugins_its_case_names(tmp_path):
+    case = Path(__file__).resolve().parents[1] / "cases" / "uniform-compression.toml"
+    code = ("import sys; from workbench.run.cli import main; "
+            f"rc = main(['run', {str(case)!r}, '-q', '--no-cache', '--out', "
+            f"{str(tmp_path / 'out')!r}]); "
+            "print(rc, sorted(m for m in sys.modules if m.startswith('stressgeo_plugins.') "
+            "and m.count('.') == 2))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split(" ", 1)
+    assert out[0] == "0"
+    assert eval(out[1]) == ["stressgeo_plugins.backends.fd",            # noqa: S307
+                            "stressgeo_plugins.fabric.expression",
+                            "stressgeo_plugins.meshing.domain_files",
+                            "stressgeo_plugins.reporters.json_report",
+                            "stressgeo_plugins.reporters.vtu_file",
+                            "stressgeo_plugins.reporters.vtu_report"]
+    # and the whole set is still there for whoever asks for it
+    r = default_registry()
+    assert {"fd", "mfem"} <= set(r.names("backend")) and "lammps-dump" in r.names("packing")
+
+
+class _ClashingHooks:
+    class Fd(Backend):
+        name = "fd"
+        description = "a third-party backend named like the built-in"
+
+    @staticmethod
+    @hookimpl
+    def stressgeo_backends():
+        return [_ClashingHooks.Fd]
+
+
+class _ClashingEntryPoint:
+    name = "other-fd"
+    dist = type("D", (), {"name": "other-dist", "version": "1.0"})()
+
+    def load(self):
+        return _ClashingHooks
+
+
+def test_a_third_party_name_clash_with_a_not_yet_imported_built_in_is_an_error(monkeypatch):
+    _with_entry_points(monkeypatch, _ClashingEntryPoint())
+    reg.default_registry.cache_clear()
+    try:
+        with pytest.raises(PluginError, match="two backends are named 'fd'.*stressgeo"):
+            reg.default_registry()
+    finally:
+        reg.default_registry.cache_clear()
+
+
+def test_a_built_in_that_fails_on_first_use_is_a_failure_and_an_unknown_name():
+    class Broken:
+        name = "broken-backend"
+
+        def load(self):
+            raise ImportError("No module named 'missing_dependency'")
+
+    pm = reg.make_plugin_manager()
+    r = Registry()
+    r.defer("backend", "broken", reg._later(pm, r, Broken(), "stressgeo 0", {}), "stressgeo 0")
+    with pytest.raises(KeyError):
+        r.get("backend", "broken")
+    assert [str(f) for f in r.failures] == [
+        "plugin 'broken-backend' from stressgeo 0 was skipped: ImportError: No module named "
+        "'missing_dependency'"]
+
+
+def test_output_cut_short_by_the_reader_ends_quietly():
+    """`stressgeo plugins | head -1`: the reader leaves early; no error line, no traceback."""
+    out = subprocess.run(f"{sys.executable} -m workbench.run.cli plugins | head -1",
+                         shell=True, capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("packing source") and out.stderr == ""

@@ -170,11 +170,12 @@ def load_case(data: str | Path | dict, *, file: str | None = None,
                                         src)
         case.params["packing"] = params
     for fmt in model.output.formats:
-        if fmt not in registry.names("reporter"):
+        entry = registry.entry("reporter", fmt)
+        if entry is None:
             raise CaseError(f"unknown output format {fmt!r}; available: "
                             f"{', '.join(registry.names('reporter'))}",
                             file=src, key="output.formats")
-        _check_requirements(registry.get("reporter", fmt), "output.formats", src)
+        _check_requirements(entry.component, "output.formats", src)
     _validate_output_options(case, registry)
     _validate_tractions(case)
     return case

@@ -65,7 +65,7 @@ class Runner:
                  "fabric": m.fabric.estimator}
         out: list = [code_fingerprint("workbench")]
         for kind, name in ((k, names[k]) for k in kinds):
-            entry = self.registry.entries[kind].get(name) if name else None
+            entry = self.registry.entry(kind, name) if name else None
             if entry is not None:
                 out.append([kind, name, entry.distribution,
                             code_fingerprint(entry.component.__module__)])
