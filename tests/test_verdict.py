@@ -98,17 +98,21 @@ def test_stripes_without_and_with_the_gradient_term():
     assert d["k_star_max"] < 1e-6 and d["oscillatory_area_fraction"] == 0.0
 
 
-def test_wavenumbers_match_a_brute_force_direction_scan():
-    """k* with the gradient term: the largest c/a over the zeros of the cubic form b(θ),
-    found here on a fine grid of directions."""
-    rng = np.random.default_rng(3)
-    n = 40
+def _random_fabric(seed: int, n: int):
+    """F (definite), ΔF and ∇F (symmetric in the tensor indices) at n points."""
+    rng = np.random.default_rng(seed)
     A = rng.normal(size=(n, 2, 2))
     F = A @ A.transpose(0, 2, 1) + 0.5 * np.eye(2)
     B = rng.normal(size=(n, 2, 2))
-    D = B + B.transpose(0, 2, 1)
     G = rng.normal(size=(n, 2, 2, 2))
-    G = G + G.transpose(0, 1, 3, 2)
+    return F, B + B.transpose(0, 2, 1), G + G.transpose(0, 1, 3, 2)
+
+
+def test_wavenumbers_match_a_brute_force_direction_scan():
+    """k* with the gradient term: the largest c/a over the zeros of the cubic form b(θ),
+    found here on a fine grid of directions."""
+    n = 40
+    F, D, G = _random_fabric(3, n)
     k = wavenumbers(FabricSample(F, np.zeros((n, 2)), D, G), G)["k"]
     t = np.linspace(0, np.pi, 200001)
     kh = np.stack([np.cos(t), np.sin(t)], 1)
@@ -124,14 +128,8 @@ def test_wavenumbers_match_a_brute_force_direction_scan():
 def test_points_where_the_fabric_does_not_vary_skip_the_scan_with_the_same_numbers():
     """∇F = 0 and ΔF = 0 at half the points: the scan (wavenumbers) gives k* = 0 there,
     ℓ_F = ∞ and no gradient weight, and so does the shortcut."""
-    rng = np.random.default_rng(4)
     n = 20
-    A = rng.normal(size=(n, 2, 2))
-    F = A @ A.transpose(0, 2, 1) + 0.5 * np.eye(2)
-    D = rng.normal(size=(n, 2, 2))
-    D = D + D.transpose(0, 2, 1)
-    G = rng.normal(size=(n, 2, 2, 2))
-    G = G + G.transpose(0, 1, 3, 2)
+    F, D, G = _random_fabric(4, n)
     D[::2], G[::2] = 0.0, 0.0
     full = wavenumbers(FabricSample(F, np.zeros((n, 2)), D, G), G)
     assert np.all(full["k"][::2] == 0) and np.all(full["k_without_gradient"][::2] == 0)
