@@ -13,8 +13,8 @@ disk, in the stage cache, L, U and the two permutations are written only on requ
 seconds (and take at most ``STRESSGEO_FACTOR_DISK_MB``, default 512); a later process then
 gets :class:`StoredFactors`, the same solution to rounding. Off by default, by measurement
 (benchmarks/bench_speed.py prints it): SuperLU's factors are ten times the matrix, so on
-the fd systems of aniso-mms (5459 to 81 809 unknowns) writing them costs 60-80 % of a
-factorisation and reading them back and substituting 80-90 % of one, and mfem's condition
+the fd systems of aniso-mms (5459 to 81 809 unknowns) writing them costs 60-70 % of a
+factorisation and reading them back and substituting 60-100 % of one, and mfem's condition
 estimate, a few solves, is slower by substitution than with SuperLU's own solve.
 """
 
