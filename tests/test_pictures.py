@@ -198,6 +198,29 @@ def test_mesh_sampler_is_exact_for_a_linear_field():
     assert got[ok] == pytest.approx(exact[ok], abs=1e-12)
 
 
+def test_mesh_sampler_takes_an_mfem_sample_mesh_with_repeated_edge_nodes():
+    """An mfem solution's sample mesh repeats the nodes of shared (and curved) element edges;
+    the sampler still places every point (matplotlib's trifinder refused such meshes on the
+    annulus: 'Triangulation is invalid') and is exact for a field linear on the elements."""
+    pytest.importorskip("mfem.ser")
+    from stressgeo_plugins.reporters.plot_map import MeshSampler, raster_for
+
+    from workbench import load_case, run_case
+
+    res = run_case(load_case(read_case("annulus-pressure.toml") | {
+        "solver": {"backend": "mfem", "h": 0.25, "order": 3},
+        "output": {"formats": ["json"]}}), write=False, cache=False)
+    assert res.ok, res.error
+    mesh = res.solution.sample_mesh()
+    assert len(np.unique(np.round(mesh.points, 9), axis=0)) < len(mesh.points)   # repeated
+    p = raster_for(res.domain, 60).points
+    sampler = MeshSampler(mesh.points, mesh.cells, p)
+    got = sampler(2.0 * mesh.points[:, 0] - mesh.points[:, 1])
+    ok = np.isfinite(got)
+    assert ok.mean() > 0.97           # the rest: between the curved edge and its chords
+    assert got[ok] == pytest.approx(2.0 * p[ok, 0] - p[ok, 1], abs=1e-9)
+
+
 def test_discrete_psi_facets_are_planar(rendered):
     """ψ is affine on each loop (theory.md §9): the facets drawn in psi.png are flat."""
     from stressgeo_plugins.reporters.plot_grains import discrete_psi

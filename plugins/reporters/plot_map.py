@@ -103,8 +103,15 @@ class MeshSampler:
         from matplotlib.tri import Triangulation
 
         tris = _triangles(cells)
-        found = Triangulation(nodes[:, 0], nodes[:, 1], tris).get_trifinder()(points[:, 0],
-                                                                              points[:, 1])
+        # a high-order solution's sample mesh repeats the nodes on shared element edges (σ
+        # differs across them); matplotlib's trifinder needs each point once, so it runs on
+        # the merged nodes, and the triangle it finds is read back with the original ones
+        span = float(np.ptp(nodes, axis=0).max()) or 1.0
+        _, first, merged = np.unique(np.round((nodes - nodes.min(0)) / span, 10), axis=0,
+                                     return_index=True, return_inverse=True)
+        unique = nodes[first]
+        found = Triangulation(unique[:, 0], unique[:, 1], merged.ravel()[tris]).get_trifinder()(
+            points[:, 0], points[:, 1])
         outside = found < 0
         verts = tris[np.where(outside, 0, found)]
         a, b, c = (nodes[verts[:, k]] for k in range(3))
