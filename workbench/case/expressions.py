@@ -401,7 +401,10 @@ def _lambdify(expr: sp.Expr) -> Callable:
     import sympy as sp
 
     x, y = symbols()["x"], symbols()["y"]
-    return sp.lambdify((x, y), expr, modules=NUMPY_MODULES)
+    # common subexpressions evaluated once: a manufactured source f = Δ(F:∇∇ψ) repeats the
+    # same exp/sin/cos products (aniso-square's: 6.5× faster at 10⁴ points, and quicker to
+    # generate)
+    return sp.lambdify((x, y), expr, modules=NUMPY_MODULES, cse=True)
 
 
 @lru_cache(maxsize=4096)

@@ -213,7 +213,7 @@ def _evaluate_derived(expr, points: np.ndarray, theta, what: str, key: str, file
                         f"(from {_KINK}); expected a formula smooth enough for the equation",
                         file=file, key=key)
     s = symbols()
-    f = sp.lambdify((s["x"], s["y"], s["theta"]), expr, modules=NUMPY_MODULES)
+    f = sp.lambdify((s["x"], s["y"], s["theta"]), expr, modules=NUMPY_MODULES, cse=True)
     th = np.zeros(len(points)) if theta is None else theta
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
