@@ -1,6 +1,7 @@
 """The pipeline's stage skipping, failure reports and the command line."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -150,3 +151,23 @@ def test_check_finds_a_missing_packing_file(tmp_path, source, key):
     out = run_cli("check", str(p))
     assert out.returncode == 2
     assert f"[packing] {key}: no such file" in out.stderr and "nowhere.dump" in out.stderr
+
+
+@pytest.mark.parametrize("given, expected", [(None, "4"), ("20", "20")])
+def test_the_program_lets_blas_threads_sleep_unless_told_otherwise(given, expected):
+    """The `stressgeo` program sets OPENBLAS_THREAD_TIMEOUT (unless the user did) before
+    numpy loads; importing the Python API leaves the environment alone."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_THREAD_TIMEOUT"}
+    if given is not None:
+        env["OPENBLAS_THREAD_TIMEOUT"] = given
+    code = ("import os, sys; sys.argv = ['stressgeo', '--version']; "
+            "from workbench.run.console import main\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"   # --version exits
+            "print(os.environ['OPENBLAS_THREAD_TIMEOUT'])")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert out[-1] == expected
+    api = subprocess.run([sys.executable, "-c", "import os, workbench.run.cli, numpy; "
+                          "print(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))"],
+                         env=env, capture_output=True, text=True, check=True).stdout.strip()
+    assert api == str(given)
