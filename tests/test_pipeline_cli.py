@@ -171,3 +171,20 @@ def test_the_program_lets_blas_threads_sleep_unless_told_otherwise(given, expect
                           "print(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))"],
                          env=env, capture_output=True, text=True, check=True).stdout.strip()
     assert api == str(given)
+
+
+def test_the_program_leaves_unused_numpy_submodules_unexecuted_until_used(tmp_path):
+    """scipy's array-API layer touches numpy.f2py and numpy.testing at import; the program
+    binds them lazily: a run never executes them, and they work when something uses them."""
+    case = CASES / "uniform-compression.toml"
+    code = ("import sys; from workbench.run.console import main; "
+            f"sys.argv = ['stressgeo', 'run', {str(case)!r}, '-q', '--no-cache', '--out', "
+            f"{str(tmp_path / 'out')!r}]; rc = main(); "
+            "ran = [m for m in ('numpy.f2py.crackfortran', 'numpy.testing._private.utils') "
+            "if m in sys.modules]; "
+            "import numpy as np; np.testing.assert_allclose(1.0, 1.0); "
+            "from numpy.f2py import crackfortran; "
+            "print(rc, ran, 'numpy.testing._private.utils' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["0", "[]", "True"]
