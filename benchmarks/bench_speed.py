@@ -83,9 +83,10 @@ def small_fd_run(runs: int = 5) -> dict:
     """Whole-process figures of `stressgeo run` on the small fd case."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as out:
-        code = ("import sys; from workbench.run.cli import main; "
-                f"rc = main(['run', 'cases/uniform-compression.toml', '--out', {out!r}, "
-                "'--no-cache']); "
+        # the program as a user runs it (workbench.run.console: its BLAS settings first)
+        code = ("import sys; from workbench.run.console import main; "
+                f"sys.argv = ['stressgeo', 'run', 'cases/uniform-compression.toml', '--out', "
+                f"{out!r}, '--no-cache']; rc = main(); "
                 f"print(sorted(m for m in {HEAVY!r} if m in sys.modules)); sys.exit(rc)")
         _child(code, env)   # warm-up (file system cache, .pyc)
         rows = [_child(code, env) for _ in range(runs)]
