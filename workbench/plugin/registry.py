@@ -36,21 +36,24 @@ class Kind:
     title: str                      # in messages: "unknown backend 'x'"
     hook: str                       # the hook spec that collects it
     base: type[components.Component]
+    #: the last word of a built-in entry point named for its component ("fd-backend"); None:
+    #: the kind's built-ins are imported at once (the domain readers are needed together)
+    suffix: str | None
 
 
 KINDS: dict[str, Kind] = {k.name: k for k in (
-    Kind("packing", "packing source", "stressgeo_packing_sources", components.PackingSource),
+    Kind("packing", "packing source", "stressgeo_packing_sources", components.PackingSource,
+         "source"),
     Kind("fabric", "fabric estimator", "stressgeo_fabric_estimators",
-         components.FabricEstimator),
-    Kind("backend", "backend", "stressgeo_backends", components.Backend),
-    Kind("reporter", "reporter", "stressgeo_reporters", components.Reporter),
-    Kind("domain", "domain reader", "stressgeo_domain_readers", components.DomainReader),
-    Kind("command", "command", "stressgeo_commands", components.Command),
+         components.FabricEstimator, "fabric"),
+    Kind("backend", "backend", "stressgeo_backends", components.Backend, "backend"),
+    Kind("reporter", "reporter", "stressgeo_reporters", components.Reporter, "reporter"),
+    Kind("domain", "domain reader", "stressgeo_domain_readers", components.DomainReader,
+         None),
+    Kind("command", "command", "stressgeo_commands", components.Command, "command"),
 )}
 KIND_TITLES = {k.name: k.title for k in KINDS.values()}
-#: the last word of a built-in entry point's name and the kind it declares
-NAME_SUFFIXES = {"source": "packing", "fabric": "fabric", "backend": "backend",
-                 "reporter": "reporter", "command": "command"}
+KIND_OF_SUFFIX = {k.suffix: k.name for k in KINDS.values() if k.suffix}
 
 
 @dataclass(frozen=True)
@@ -194,7 +197,7 @@ def _declared(ep, dist: str) -> tuple[str, str] | None:
     if dist.split(" ")[0] != BUILTIN_DISTRIBUTION:
         return None
     name, _, suffix = ep.name.rpartition("-")
-    kind = NAME_SUFFIXES.get(suffix)
+    kind = KIND_OF_SUFFIX.get(suffix)
     return (kind, name) if kind and name else None
 
 
