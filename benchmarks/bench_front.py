@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.run.cli import main as cli
+from workbench.cli.main import main as cli
 
 
 def run(out: str) -> dict:

@@ -83,8 +83,8 @@ def small_fd_run(runs: int = 5) -> dict:
     """Whole-process figures of `stressgeo run` on the small fd case."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as out:
-        # the program as a user runs it (workbench.run.console: its BLAS settings first)
-        code = ("import sys; from workbench.run.console import main; "
+        # the program as a user runs it (workbench.cli.console: its BLAS settings first)
+        code = ("import sys; from workbench.cli.console import main; "
                 f"sys.argv = ['stressgeo', 'run', 'cases/uniform-compression.toml', '--out', "
                 f"{out!r}, '--no-cache']; rc = main(); "
                 f"print(sorted(m for m in {HEAVY!r} if m in sys.modules)); sys.exit(rc)")
@@ -206,9 +206,9 @@ def factor_storage(hs=(0.02, 0.01, 0.007)) -> list[dict]:
 
     from workbench import load_case
     from workbench.run import stages
-    from workbench.run.cache import DiskCache
-    from workbench.run.factors import StoredFactors
     from workbench.run.runner import Runner
+    from workbench.services.cache import DiskCache
+    from workbench.services.factors import StoredFactors
 
     case = load_case(ROOT / "cases" / "aniso-mms.toml")
     r = Runner(case, cache=False)

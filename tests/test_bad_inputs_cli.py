@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from workbench.run.cli import main
+from workbench.cli.main import main
 
 CASE = """[case]
 name = "small"
@@ -109,8 +109,8 @@ def test_expression_limits_and_values(tmp_path, fxx, fragments):
 
 
 def test_symbolic_work_has_a_time_budget():
-    from workbench.case.expressions import symbolic_budget
     from workbench.errors import ExpressionError
+    from workbench.fields.expressions import symbolic_budget
 
     with pytest.raises(ExpressionError, match="took longer than 0.2 s"):
         with symbolic_budget("expression 'x'", 0.2):

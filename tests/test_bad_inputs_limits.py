@@ -137,7 +137,7 @@ def test_work_past_the_limit_is_stopped_and_named():
     import time
 
     from workbench.errors import CaseError, SolverError
-    from workbench.run.sizes import mesh_time_limit, within_mesh_time_limit
+    from workbench.services.sizes import mesh_time_limit, within_mesh_time_limit
 
     parent = os.getpid()
     assert within_mesh_time_limit(os.getpid) == parent   # no limit set: in this process

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from stressgeo_plugins.bench.problems import PROBLEMS
 
-from workbench.run.cli import main
+from workbench.cli.main import main
 
 
 def _rate(e1, e2):

@@ -3,7 +3,7 @@
 import shutil
 
 from workbench import load_case, run_case
-from workbench.run.cache import stage_cache
+from workbench.services.cache import stage_cache
 
 from .conftest import CASES, ROOT
 

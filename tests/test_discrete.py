@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from stressgeo_plugins.sources.synthetic import make_synthetic
 
-from workbench.continuum.loading import ExpressionTraction
+from workbench.continuum.boundary_data import ExpressionTraction
 from workbench.errors import LoadingError, PackingError
 from workbench.geometry.domain import rectangle
 from workbench.grains.forces import forces_from_file, love_weber_stress, solve_forces

@@ -155,7 +155,7 @@ def test_dem_packing_with_its_own_forces_against_the_continuum():
 def test_packing_loads_from_the_on_disk_stage_cache():
     """A case loaded by its packing's forces runs again from the on-disk stage cache (the
     boundary data then meets equal, not identical, domain pieces) with the same answer."""
-    from workbench.run.cache import stage_cache
+    from workbench.services.cache import stage_cache
 
     case = _small_dense("discrete-uniaxial.toml", [16.0, 16.0], seed=4)
     case["fabric"]["M"] = 60.0

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from workbench import load_case, run_case
-from workbench.run import cache as cache_mod
-from workbench.run.cache import DiskCache, cache_dir, content_key, stage_cache
+from workbench.services import cache as cache_mod
+from workbench.services.cache import DiskCache, cache_dir, content_key, stage_cache
 
 CASE = {
     "case": {"name": "disk-cache"},
@@ -75,7 +75,7 @@ def test_cli_no_cache(tmp_path, cache_in):
                     '[fabric]\nestimator = "expression"\nFxx = "1"\nFyy = "2"\n'
                     f'[output]\ndir = "{tmp_path / "out"}"\nformats = ["json"]\n')
     env = {**os.environ, "STRESSGEO_CACHE_DIR": str(cache_in)}
-    run = [sys.executable, "-m", "workbench.run.cli", "run", str(case)]
+    run = [sys.executable, "-m", "workbench.cli.main", "run", str(case)]
     subprocess.run([*run, "--no-cache"], check=True, capture_output=True, env=env)
     assert not _entries(cache_in)
     subprocess.run(run, check=True, capture_output=True, env=env)

@@ -5,7 +5,7 @@ import pytest
 from stressgeo_plugins.meshing.domain_files import MeshioDomainReader
 
 from workbench import load_case, run_case
-from workbench.continuum.loading import ExpressionTraction, TractionBoundaryData
+from workbench.continuum.boundary_data import ExpressionTraction, TractionBoundaryData
 from workbench.errors import CaseError, LoadingError
 from workbench.geometry.domain import rectangle
 

@@ -206,7 +206,7 @@ def test_auto_recognises_each_engine_file_and_says_so(folder, name, importer):
 
 
 def test_plugins_lists_the_new_importers():
-    out = subprocess.run([sys.executable, "-m", "workbench.run.cli", "plugins"],
+    out = subprocess.run([sys.executable, "-m", "workbench.cli.main", "plugins"],
                          capture_output=True, text=True, check=True).stdout
     for key in ("lammps-data", "liggghts", "mercury-restart", "yade", "data_file",
                 "type_radius", "walls", "frames", "pair_keywords", "interactions"):

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from workbench.case.expressions import ScalarField, X, Y, parse
 from workbench.errors import ExpressionError
+from workbench.fields.expressions import ScalarField, X, Y, parse
 
 
 def test_values_match_numpy():

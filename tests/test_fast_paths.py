@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from workbench.case.expressions import ScalarField, numeric, parse
-from workbench.case.polynomial import Polynomial
+from workbench.fields.expressions import ScalarField, numeric, parse
+from workbench.fields.polynomial import Polynomial
 from workbench.geometry.periodic import PeriodicBox
 from workbench.grains.coarse_grain import SmoothField, make_kernel
 from workbench.grains.network import find_crossings

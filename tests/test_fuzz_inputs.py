@@ -24,7 +24,7 @@ pytest.importorskip("hypothesis", reason="the fuzz tests need hypothesis (the te
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from workbench.run.cli import main  # noqa: E402
+from workbench.cli.main import main  # noqa: E402
 
 #: seconds one check + run of a generated input may take (a hang would take forever)
 TIME_LIMIT = 60.0

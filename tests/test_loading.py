@@ -3,7 +3,11 @@
 import numpy as np
 import pytest
 
-from workbench.continuum.loading import ExpressionTraction, TractionBoundaryData, uniform_stress_psi
+from workbench.continuum.boundary_data import (
+    ExpressionTraction,
+    TractionBoundaryData,
+    uniform_stress_psi,
+)
 from workbench.errors import LoadingError
 from workbench.geometry.domain import disk, polygon, rectangle
 

@@ -22,7 +22,7 @@ pytest.importorskip("mfem.ser")
 pytest.importorskip("gmsh")
 
 from workbench import load_case, run_case  # noqa: E402
-from workbench.continuum.loading import TractionBoundaryData  # noqa: E402
+from workbench.continuum.boundary_data import TractionBoundaryData  # noqa: E402
 from workbench.continuum.problem import Problem  # noqa: E402
 from workbench.errors import SolverError  # noqa: E402
 from workbench.geometry import domain as D  # noqa: E402
@@ -162,10 +162,10 @@ def solve_file(path, h: float, p: int):
     from stressgeo_plugins.backends.mfem_backend import MFEMBackend, MFEMParams
     from stressgeo_plugins.fabric.expression import ExpressionFabric
 
-    from workbench.case.expressions import ScalarField
     from workbench.continuum.accuracy import l2_errors
-    from workbench.continuum.loading import ExactBoundaryData
+    from workbench.continuum.boundary_data import ExactBoundaryData
     from workbench.continuum.problem import ExactSolution, manufactured_rhs
+    from workbench.fields.expressions import ScalarField
 
     dom = D.Domain("file", {"file": str(path)}, ())
     fabric = ExpressionFabric(*(ScalarField.parse(ANISO[k]).expr for k in ("Fxx", "Fxy", "Fyy")))

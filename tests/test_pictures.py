@@ -333,7 +333,7 @@ def test_case_page_in_chromium(rendered, browser, case):
 @pytest.mark.requires("selenium")
 def test_folder_index_lists_every_run(rendered, browser):
     root, _, _ = rendered
-    proc = subprocess.run([sys.executable, "-m", "workbench.run.cli", "report", str(root)],
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli.main", "report", str(root)],
                           env=_quiet_env(), cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     _requests(browser)
@@ -351,7 +351,7 @@ def test_folder_index_lists_every_run(rendered, browser):
         assert verdict == report["verdict"]
         assert href == (root / case / "index.html").as_uri()
     _assert_local(_requests(browser))
-    missing = subprocess.run([sys.executable, "-m", "workbench.run.cli", "report",
+    missing = subprocess.run([sys.executable, "-m", "workbench.cli.main", "report",
                               str(root / "nowhere")], env=_quiet_env(), cwd=ROOT,
                              capture_output=True, text=True)
     assert missing.returncode == 2 and "no such folder" in missing.stderr

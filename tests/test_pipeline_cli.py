@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from workbench.run.cli import main
+from workbench.cli.main import main
 
 from .conftest import CASES, read_case, requires_for
 
@@ -15,7 +15,7 @@ HEAVY = ("mfem", "gmsh", "matplotlib", "jinja2", "selenium", "pyvista", "vtk")
 
 
 def run_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "workbench.run.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "workbench.cli.main", *args], capture_output=True,
                           text=True, cwd=cwd)
 
 
@@ -161,13 +161,13 @@ def test_the_program_lets_blas_threads_sleep_unless_told_otherwise(given, expect
     if given is not None:
         env["OPENBLAS_THREAD_TIMEOUT"] = given
     code = ("import os, sys; sys.argv = ['stressgeo', '--version']; "
-            "from workbench.run.console import main\n"
+            "from workbench.cli.console import main\n"
             "try:\n    main()\nexcept SystemExit:\n    pass\n"   # --version exits
             "print(os.environ['OPENBLAS_THREAD_TIMEOUT'])")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout.split()
     assert out[-1] == expected
-    api = subprocess.run([sys.executable, "-c", "import os, workbench.run.cli, numpy; "
+    api = subprocess.run([sys.executable, "-c", "import os, workbench.cli.main, numpy; "
                           "print(os.environ.get('OPENBLAS_THREAD_TIMEOUT'))"],
                          env=env, capture_output=True, text=True, check=True).stdout.strip()
     assert api == str(given)
@@ -177,7 +177,7 @@ def test_the_program_leaves_unused_numpy_submodules_unexecuted_until_used(tmp_pa
     """scipy's array-API layer touches numpy.f2py and numpy.testing at import; the program
     binds them lazily: a run never executes them, and they work when something uses them."""
     case = CASES / "uniform-compression.toml"
-    code = ("import sys; from workbench.run.console import main; "
+    code = ("import sys; from workbench.cli.console import main; "
             f"sys.argv = ['stressgeo', 'run', {str(case)!r}, '-q', '--no-cache', '--out', "
             f"{str(tmp_path / 'out')!r}]; rc = main(); "
             "ran = [m for m in ('numpy.f2py.crackfortran', 'numpy.testing._private.utils') "

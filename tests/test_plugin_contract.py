@@ -97,7 +97,7 @@ def test_a_plugin_that_fails_to_import_is_reported_and_skipped(monkeypatch, caps
         "named 'missing_dependency'"]
     assert "loop" in r.names("fabric") and "fd" in r.names("backend")   # the rest still works
     # and the command line keeps working, naming the failure on stderr
-    from workbench.run import cli
+    from workbench.cli import main as cli
 
     reg.default_registry.cache_clear()
     try:
@@ -206,7 +206,7 @@ def test_a_grain_fabric_without_a_packing_is_refused_before_running():
 def test_a_reused_fabric_measures_its_noise_on_each_domain():
     """The fabric stage is reused across runs with the same packing and fabric; its noise
     floor must be that of each run's own domain, not of the first one it was evaluated on."""
-    from workbench.run.cache import stage_cache
+    from workbench.services.cache import stage_cache
 
     stage_cache.clear()
     base = {"packing": {"source": "synthetic", "size": [40.0, 40.0], "seed": 3},
@@ -258,7 +258,7 @@ class _Hello:
 
 
 def _registry_with(monkeypatch, plugin):
-    from workbench.run import cli
+    from workbench.cli import main as cli
 
     pm = reg.make_plugin_manager()
     origin, failures = reg.load_entry_points(pm)
@@ -280,11 +280,11 @@ def test_a_plugin_command_is_a_subcommand_with_its_example(monkeypatch, capsys):
         cli.main(["hello", "--help"])
     assert "example:\n  stressgeo hello world" in capsys.readouterr().out
     # a plugin's "run" does not replace the built-in one
-    assert [c.name for c in cli.plugin_commands()] == ["bench", "hello"]
+    assert [c.name for c in cli.plugin_commands()] == ["bench", "hello", "sweep"]
 
 
 def test_an_unknown_command_names_the_installed_ones(capsys):
-    from workbench.run import cli
+    from workbench.cli import main as cli
 
     assert cli.main(["hullo"]) == 2
     err = capsys.readouterr().err
@@ -331,7 +331,7 @@ def test_built_in_entry_points_declare_exactly_the_component_they_provide():
 
 def test_a_run_imports_only_the_built_in_plugins_its_case_names(tmp_path):
     case = Path(__file__).resolve().parents[1] / "cases" / "uniform-compression.toml"
-    code = ("import sys; from workbench.run.cli import main; "
+    code = ("import sys; from workbench.cli.main import main; "
             f"rc = main(['run', {str(case)!r}, '-q', '--no-cache', '--out', "
             f"{str(tmp_path / 'out')!r}]); "
             "print(rc, sorted(m for m in sys.modules if m.startswith('stressgeo_plugins.') "
@@ -398,6 +398,6 @@ def test_a_built_in_that_fails_on_first_use_is_a_failure_and_an_unknown_name():
 
 def test_output_cut_short_by_the_reader_ends_quietly():
     """`stressgeo plugins | head -1`: the reader leaves early; no error line, no traceback."""
-    out = subprocess.run(f"{sys.executable} -m workbench.run.cli plugins | head -1",
+    out = subprocess.run(f"{sys.executable} -m workbench.cli.main plugins | head -1",
                          shell=True, capture_output=True, text=True, check=True)
     assert out.stdout.startswith("packing source") and out.stderr == ""

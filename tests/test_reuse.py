@@ -11,8 +11,8 @@ import pytest
 import scipy.sparse as sps
 
 from workbench import load_case, run_case
-from workbench.run import factors
-from workbench.run.cache import reuse, stage_cache
+from workbench.services import factors
+from workbench.services.cache import reuse, stage_cache
 
 FD = {
     "case": {"name": "reuse-fd"},
@@ -233,7 +233,7 @@ def test_a_bad_budget_in_the_environment_is_one_clear_error(fresh, monkeypatch, 
                                                              tmp_path, name):
     from pathlib import Path
 
-    from workbench.run.cli import main
+    from workbench.cli.main import main
 
     monkeypatch.setenv(name, "lots")
     case = Path(__file__).resolve().parents[1] / "cases" / "uniform-compression.toml"

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workbench.cli.main import main
 from workbench.errors import CaseError
-from workbench.run.cli import main
 from workbench.study import load_sweep, run_sweep
 from workbench.study.execute import plan_groups
 
@@ -406,7 +406,7 @@ def test_skill_columns_and_spread_over_seeds(tmp_path):
 def test_pool_workers_use_one_blas_thread():
     """The pool's initialiser limits every BLAS library to one thread (in a new process, so
     the test run's own limits stay as they are)."""
-    code = ("import numpy; from workbench.study.execute import one_blas_thread; "
+    code = ("import numpy; from workbench.study.pool import one_blas_thread; "
             "from threadpoolctl import threadpool_info; one_blas_thread(); "
             "info = [i for i in threadpool_info() if i['user_api'] == 'blas']; "
             "assert info and all(i['num_threads'] == 1 for i in info), info")

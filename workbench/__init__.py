@@ -7,15 +7,10 @@ only; the rest of the public API loads on first use.
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
 
 from workbench.plugin.hookspecs import hookimpl
-
-try:   # the version is the distribution's (pyproject.toml), stated once
-    __version__ = version("stressgeo")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+from workbench.version import __version__
 
 #: public name -> module that defines it (loaded on first access)
 _PUBLIC = {
@@ -45,7 +40,7 @@ __all__ = [
     "Backend", "Case", "Command", "Component", "Context", "DomainReader", "Expression",
     "FabricEstimator", "FabricField", "FabricSample", "PackingSource", "Params",
     "QuadratureSample", "Reporter", "RunResult", "SampleMesh", "Solution", "StressgeoError",
-    "hookimpl", "load_case", "run_case",
+    "__version__", "hookimpl", "load_case", "run_case",
 ]
 
 

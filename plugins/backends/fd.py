@@ -18,7 +18,7 @@ from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
 from workbench.errors import FabricError, SolverError
-from workbench.run.factors import splu
+from workbench.services.factors import splu
 
 # one-sided 4th-order first derivative weights on 5 points
 ONE_SIDED = np.array([-25.0, 48.0, -36.0, 16.0, -3.0]) / 12.0

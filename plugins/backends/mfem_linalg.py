@@ -63,7 +63,7 @@ class DenseFactor(Factor):
 
 class SparseFactor(Factor):
     def __init__(self, K):
-        from workbench.run.factors import splu
+        from workbench.services.factors import splu
 
         super().__init__(K, "superlu")
         self.lu = splu(K, permc_spec="COLAMD")   # reused when only the loads changed

@@ -29,7 +29,7 @@ class BenchProblem:
         """(ψ, F) as sympy expressions in the workbench's symbols x, y."""
         import sympy as sp
 
-        from workbench.case.expressions import X, Y
+        from workbench.fields.expressions import X, Y
 
         loc = {"x": X, "y": Y}
         F = sp.Matrix([[sp.sympify(self.fabric["Fxx"], locals=loc),

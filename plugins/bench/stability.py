@@ -93,7 +93,7 @@ def rotation(angle: float = 40.0, order: int = 6) -> dict:
     import sympy as sp
 
     from workbench import load_case, run_case
-    from workbench.case.expressions import X, Y
+    from workbench.fields.expressions import X, Y
 
     disk = {"shape": "disk", "center": [0.0, 0.0], "radius": 1.0}
     c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))

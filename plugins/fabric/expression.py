@@ -19,8 +19,8 @@ from workbench import (
     Params,
     hookimpl,
 )
-from workbench.case.expressions import ScalarField, numeric, parse
 from workbench.continuum.fabric import symmetric
+from workbench.fields.expressions import ScalarField, numeric, parse
 
 if TYPE_CHECKING:
     import sympy as sp

@@ -60,7 +60,7 @@ class GmshScriptReader(DomainReader):
 
     def read(self, path: Path) -> Domain:
         """Within the run's meshing time limit: a script can loop, or ask for a fine mesh."""
-        from workbench.run.sizes import within_mesh_time_limit
+        from workbench.services.sizes import within_mesh_time_limit
 
         return within_mesh_time_limit(lambda: self._read(path),
                                       what=f"reading the domain script {str(path)!r}",

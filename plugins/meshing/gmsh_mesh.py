@@ -20,7 +20,7 @@ import numpy as np
 from workbench.errors import SolverError
 from workbench.geometry.boundary import boundary_edges
 from workbench.geometry.domain import Arc, Domain
-from workbench.run.sizes import estimate_triangles, within_mesh_time_limit
+from workbench.services.sizes import estimate_triangles, within_mesh_time_limit
 
 #: meshes expected to have fewer triangles (about 0.25 s of gmsh) are made in this process:
 #: enforcing the meshing time limit in a child process costs about 10 ms of CPU per mesh
@@ -70,7 +70,7 @@ class GmshMesher:
         # within a run's meshing time limit, gmsh meshes in a child process stopped at the
         # limit (unless the mesh is small); this process then opens a .geo file's CAD curves
         # alone, for projection
-        from workbench.run.cache import reusable
+        from workbench.services.cache import reusable
 
         def make():
             return self._mesh_here() if self._small() else \
@@ -91,7 +91,7 @@ class GmshMesher:
         version."""
         from importlib.metadata import PackageNotFoundError, version
 
-        from workbench.run.cache import code_fingerprint, content_key
+        from workbench.services.cache import code_fingerprint, content_key
 
         d = self.domain
         file = d.params.get("file") if d.shape == "file" else None

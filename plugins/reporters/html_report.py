@@ -15,7 +15,7 @@ from pathlib import Path
 
 from workbench import Reporter, __version__, hookimpl
 from workbench.errors import ReportError
-from workbench.run.outputs import atomic_write_text
+from workbench.services.outputs import atomic_write_text
 
 from .html_templates import CASE_PAGE, INDEX_PAGE, STYLE
 from .json_report import _clean

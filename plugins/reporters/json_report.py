@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import Reporter, hookimpl
-from workbench.run.outputs import atomic_write_text
+from workbench.services.outputs import atomic_write_text
 
 _PLAIN = frozenset((float, int, bool, str, type(None)))
 

@@ -16,7 +16,7 @@ from pydantic import Field, field_validator
 
 from workbench import Reporter, hookimpl
 from workbench.plugin.components import Params
-from workbench.run.outputs import atomic_write
+from workbench.services.outputs import atomic_write
 
 from .plot_scale import DEFAULT_CMAPS
 

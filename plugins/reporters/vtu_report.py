@@ -12,7 +12,7 @@ import numpy as np
 
 from workbench import Reporter, hookimpl
 from workbench.continuum.verdict import sample_points
-from workbench.run.outputs import atomic_write
+from workbench.services.outputs import atomic_write
 
 
 def _grid_mesh(result):

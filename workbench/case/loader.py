@@ -17,10 +17,10 @@ from typing import Any
 from pydantic import ValidationError
 
 from workbench.case import messages
-from workbench.case.expressions import uses as expression_uses
 from workbench.case.reading import read_case_text
 from workbench.case.schema import CaseModel, PluginSection, TractionSpec
 from workbench.errors import CaseError, abbreviate
+from workbench.fields.expressions import uses as expression_uses
 from workbench.geometry import domain as domains
 from workbench.plugin.registry import KIND_TITLES, Registry, default_registry
 

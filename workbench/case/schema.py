@@ -11,8 +11,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PlainValidator, model_validator
 
-from workbench.case.expressions import check as check_expression
 from workbench.errors import ExpressionError, abbreviate
+from workbench.fields.expressions import check as check_expression
 from workbench.geometry.domain import polygon_area
 from workbench.geometry.polygons import polygon_problem
 

@@ -8,7 +8,7 @@ the boundary) and the first point where it is complex, infinite or NaN is named 
 Tractions must also be integrable along each loaded part (docs/theory.md §5 integrates them).
 The fabric and ψ are differentiated twice by the equation (docs/theory.md §4), so a kink or jump
 of abs, sign, heaviside, min or max inside the domain is refused: a derivative would hold a
-delta. Formulas are evaluated by their numeric form (workbench.case.expressions.numeric), and
+delta. Formulas are evaluated by their numeric form (workbench.fields.expressions.numeric), and
 sympy is asked only when a switching function's argument changes sign in the domain, so
 checking a case without symbolic work needs no sympy.
 """
@@ -19,9 +19,9 @@ import warnings
 
 import numpy as np
 
-from workbench.case.expressions import NUMPY_MODULES, NumericExpression, numeric
-from workbench.continuum.loading import ExpressionTraction
+from workbench.continuum.boundary_data import ExpressionTraction
 from workbench.errors import CaseError, abbreviate
+from workbench.fields.expressions import NUMPY_MODULES, NumericExpression, numeric
 from workbench.geometry.domain import Arc, Domain, Piece
 
 #: boundary samples per piece; interior grid points along the longer side
@@ -101,7 +101,7 @@ def _near_zero(values: np.ndarray, points: np.ndarray) -> str:
 
 
 def _values(expr, points: np.ndarray) -> np.ndarray:
-    from workbench.case.expressions import lambdify_xy
+    from workbench.fields.expressions import lambdify_xy
 
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -162,7 +162,7 @@ def check_smooth(text, points: np.ndarray, key: str, file: str, order: int = 2) 
         return
     import sympy as sp
 
-    from workbench.case.expressions import parse, symbols
+    from workbench.fields.expressions import parse, symbols
 
     layer = [((), parse(text))]
     for _ in range(order):
@@ -197,7 +197,7 @@ def check_formula(text, variables, points: np.ndarray, key: str, file: str,
 def _evaluate_derived(expr, points: np.ndarray, theta, what: str, key: str, file: str):
     import sympy as sp
 
-    from workbench.case.expressions import symbols
+    from workbench.fields.expressions import symbols
 
     # a derivative of abs, sign, min, max or heaviside brings functions (DiracDelta,
     # Derivative) that no case expression may use and numpy cannot evaluate

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.continuum.loading import BoundaryData
+from workbench.continuum.boundary_data import BoundaryData
 from workbench.continuum.problem import Problem
 from workbench.continuum.solution import QuadratureSample, SampleMesh, Solution
 from workbench.errors import LoadingError

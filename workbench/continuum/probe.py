@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.continuum import response
-from workbench.continuum.loading import TractionBoundaryData
+from workbench.continuum.boundary_data import TractionBoundaryData
 from workbench.geometry.domain import Domain, Piece
 
 # side -> (axis along the side, axis of depth, direction of depth into the layer, opposite)

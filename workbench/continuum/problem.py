@@ -8,10 +8,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.case.expressions import ScalarField, symbols
+from workbench.continuum.boundary_data import BoundaryData
 from workbench.continuum.fabric import FabricField
-from workbench.continuum.loading import BoundaryData
 from workbench.continuum.stress import stress_from_hessian
+from workbench.fields.expressions import ScalarField, symbols
 from workbench.geometry.domain import Domain
 
 if TYPE_CHECKING:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum.loading import TractionBoundaryData
+from workbench.continuum.boundary_data import TractionBoundaryData
 from workbench.continuum.probe import SIDES
 from workbench.geometry.domain import Domain, Piece
 

@@ -4,21 +4,29 @@ load is not smooth.
 Every boundary integral of the workbench (tractions to boundary data, tributary loads of
 boundary contacts, boundary moments, hole conditions) is a composite Gauss rule over
 parameter intervals of the boundary pieces; the intervals end at every corner and at every
-breakpoint a traction declares (workbench.plugin.capabilities.PiecewiseTraction), so that
+breakpoint a traction declares (PiecewiseTraction, below), so that
 patch loads integrate exactly.
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from workbench.plugin.capabilities import PiecewiseTraction
-
 if TYPE_CHECKING:
     from workbench.geometry.domain import Piece
+
+
+@runtime_checkable
+class PiecewiseTraction(Protocol):
+    """A traction with known points of non-smoothness along each boundary piece, so that
+    boundary integrals split there and stay exact for patch loads."""
+
+    def breakpoints(self, piece: Piece) -> list[float]:
+        """Parameters u in (0, 1) on the piece where the traction jumps or kinks."""
+        ...
 
 
 @lru_cache(maxsize=16)

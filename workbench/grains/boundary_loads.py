@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench.continuum.boundary_data import TractionBoundaryData
 from workbench.continuum.equilibrium import Balance, balancing_correction
-from workbench.continuum.loading import TractionBoundaryData
 from workbench.errors import LoadingError
 from workbench.geometry.boundary import curve_rule
 from workbench.geometry.domain import Domain, Piece

@@ -10,10 +10,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
+from workbench.geometry.boundary import PiecewiseTraction  # noqa: F401  (declared with the boundary rules)
+
 if TYPE_CHECKING:
     import numpy as np
 
-    from workbench.geometry.domain import Piece
     from workbench.grains.coarse_grain import Kernel
     from workbench.grains.network import ContactNetwork
 
@@ -69,16 +70,6 @@ class FileImporter(FileSource, Protocol):
     @classmethod
     def can_open(cls, path: Path) -> bool:
         """True when the file's content is of this importer's format (sniffing, no parse)."""
-        ...
-
-
-@runtime_checkable
-class PiecewiseTraction(Protocol):
-    """A traction with known points of non-smoothness along each boundary piece, so that
-    boundary integrals split there and stay exact for patch loads."""
-
-    def breakpoints(self, piece: Piece) -> list[float]:
-        """Parameters u in (0, 1) on the piece where the traction jumps or kinks."""
         ...
 
 

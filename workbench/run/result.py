@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench import __version__
 from workbench.errors import CaseError, StressgeoError
 from workbench.run.failures import as_workbench_error, failure_fields
+from workbench.version import __version__
 
 if TYPE_CHECKING:
     from workbench.case.loader import Case

@@ -5,7 +5,7 @@ loads a packing; no stage imports a heavy library unless its plugin needs it. Wh
 fails, what was computed so far (the verdict at least) is still reported, with the error,
 and the run counts as failed. Packing, fabric, verdict and fabric summary are reused, within
 a process and across runs (on disk), when every input they read is unchanged
-(workbench.run.cache).
+(workbench.services.cache).
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from collections.abc import Callable
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
-from workbench import __version__
 from workbench.case.loader import Case, load_case
+from workbench.case.loads import case_loads
 from workbench.continuum.problem import Problem
 from workbench.continuum.verdict import with_behaviour
 from workbench.errors import StressgeoError
@@ -26,12 +26,12 @@ from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
 from workbench.run.behaviour import Behaviour
-from workbench.run.cache import code_fingerprint, content_key, reusable, reuse
 from workbench.run.failures import failure_fields
-from workbench.run.loads import case_loads
-from workbench.run.outputs import StagedOutput, atomic_write_text, check_output_dir
 from workbench.run.result import RunResult
 from workbench.run.validate import validate_case
+from workbench.services.cache import code_fingerprint, content_key, reusable, reuse
+from workbench.services.outputs import StagedOutput, atomic_write_text, check_output_dir
+from workbench.version import __version__
 
 #: the case sections the verdict and the fabric summary read
 _VERDICT_READS = ("packing", "fabric", "domain", "verdict")

@@ -16,8 +16,9 @@ from workbench.plugin.capabilities import AveragingEstimator, GrainFabric
 
 if TYPE_CHECKING:
     from workbench.case.loader import Case
+    from workbench.case.loads import CaseLoads
+    from workbench.continuum.boundary_data import BoundaryData
     from workbench.continuum.fabric import FabricField
-    from workbench.continuum.loading import BoundaryData
     from workbench.continuum.problem import Problem
     from workbench.continuum.solution import Solution
     from workbench.continuum.verdict import Classification
@@ -27,7 +28,6 @@ if TYPE_CHECKING:
     from workbench.grains.packing import Packing
     from workbench.plugin.components import Context
     from workbench.plugin.registry import Registry
-    from workbench.run.loads import CaseLoads
 
 
 def load_packing(case: Case, registry: Registry, context: Context) -> Packing:
@@ -164,7 +164,7 @@ def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tupl
 def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
     """The continuum solution by the case's backend (holes handled by superposition)."""
     from workbench.continuum.holes import solve_with_holes
-    from workbench.run.sizes import mesh_time_limit
+    from workbench.services.sizes import mesh_time_limit
 
     backend = registry.get("backend", case.model.solver.backend)()
     with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):

@@ -5,27 +5,39 @@ reason that could have been seen."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from workbench.case import values
-from workbench.case.expressions import parse, symbolic_budget, symbols
 from workbench.case.loader import Case, traction_tables
 from workbench.errors import CaseError, StressgeoError, abbreviate
+from workbench.fields.expressions import parse, symbolic_budget, symbols
 from workbench.plugin.capabilities import FileSource
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
-from workbench.run.outputs import check_output_dir
-from workbench.run.sizes import check_packing_size, check_solve_size, estimate_unknowns
+from workbench.services.outputs import check_output_dir
+from workbench.services.sizes import check_packing_size, check_solve_size, estimate_unknowns
 
 if TYPE_CHECKING:
-    from workbench.run.runner import Runner
+    from workbench.continuum.fabric import FabricField
+    from workbench.continuum.verdict import Classification
+
+
+class RunStages(Protocol):
+    """What validation asks of the run it precedes (the Runner provides it), so that the
+    fabric and the verdict are computed once and the formula checks are cached."""
+
+    def fabric(self) -> FabricField: ...
+
+    def verdict(self, domain, fabric) -> Classification: ...
+
+    def cached(self, name: str, sections: tuple, make, kinds: tuple = ()): ...
 
 
 def validate_case(case: Case, registry: Registry | None = None, *,
                   out: str | Path | None = None, write: bool = True,
-                  run: Runner | None = None, refuse_ill_posed: bool = True) -> None:
+                  run: RunStages | None = None, refuse_ill_posed: bool = True) -> None:
     """Raise the first problem found as a StressgeoError naming the file and the key.
 
     With write (a run that writes files, and `stressgeo check`), the output folder (out, or
@@ -47,7 +59,7 @@ def validate_case(case: Case, registry: Registry | None = None, *,
         raise named from exc
 
 
-def _validate(case: Case, registry: Registry, out, write: bool, run: Runner | None,
+def _validate(case: Case, registry: Registry, out, write: bool, run: RunStages | None,
               refuse_ill_posed: bool) -> None:
     if write:
         check_output_dir(case.output_dir(out), "--out" if out is not None else "[output] dir")
@@ -78,7 +90,7 @@ def _domain(case: Case):
     if case.model.domain.shape == "packing":
         return None
     from workbench.case.schema import SolverSpec
-    from workbench.run.sizes import mesh_time_limit
+    from workbench.services.sizes import mesh_time_limit
 
     solver = case.model.solver
     limit = solver.mesh_time_limit if solver is not None else \
@@ -122,7 +134,7 @@ def _sample_points(domain) -> tuple[np.ndarray, np.ndarray]:
     return inside, np.concatenate([inside, boundary])
 
 
-def _fabric_values(case: Case, registry: Registry, domain, run: Runner | None):
+def _fabric_values(case: Case, registry: Registry, domain, run: RunStages | None):
     """An analytic fabric's formulas finite, real and smooth on the domain's sample points;
     the fabric they give (None for a packing's fabric, estimated by the run)."""
     if case.model.packing is not None:
@@ -139,7 +151,7 @@ def _fabric_values(case: Case, registry: Registry, domain, run: Runner | None):
     return stages.estimate_fabric(case, registry, Context(case.base_dir))
 
 
-def _load_values_once(case: Case, domain, fabric, run: Runner | None) -> None:
+def _load_values_once(case: Case, domain, fabric, run: RunStages | None) -> None:
     """_load_values; in a cached run not repeated for sections and code that passed before
     (a stage of the run's cache: the symbolic derivatives are the costly part)."""
     if run is None:
@@ -216,7 +228,7 @@ def _loads_balance(case: Case, registry: Registry) -> None:
     loading = case.model.loading
     if loading is None or loading.kind != "traction" or case.model.domain.shape == "packing":
         return
+    from workbench.case.loads import case_loads
     from workbench.plugin.components import Context
-    from workbench.run.loads import case_loads
 
     case_loads(case, Context(case.base_dir)).boundary(case.domain())

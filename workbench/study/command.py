@@ -5,6 +5,27 @@ from __future__ import annotations
 import argparse
 import sys
 
+from workbench.plugin.components import Command
+from workbench.plugin.hookspecs import hookimpl
+
+
+class SweepCommand(Command):
+    name = "sweep"
+    description = "run a sweep file (a base case plus axes) and tabulate its cases"
+    example = "stressgeo sweep cases/sweeps/stripes.sweep.toml --workers 2"
+
+    @classmethod
+    def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
+        add_arguments(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        return run_command(args)
+
+
+@hookimpl
+def stressgeo_commands():
+    return [SweepCommand]
+
 
 def add_arguments(s: argparse.ArgumentParser) -> None:
     s.add_argument("sweep", help="the sweep file (TOML)")

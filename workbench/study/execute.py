@@ -33,8 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import StressgeoError
-from workbench.run.cache import content_key
-from workbench.run.outputs import atomic_write_text
+from workbench.services.cache import content_key
+from workbench.services.outputs import atomic_write_text
+from workbench.study.pool import one_blas_thread, pool_context
 from workbench.study.sweep import CaseJob, case_record_path, stored_record
 
 STUDY_HINT = "pip install 'stressgeo[study]'"
@@ -130,32 +131,6 @@ Done = Callable[[list[dict]], None]
 def run_serial(groups: list[list[CaseJob]], done: Done) -> None:
     for group in groups:
         done(run_group(group))
-
-
-def pool_context():
-    """fork when this process has no other thread (workers start at once and inherit the
-    loaded plugins); otherwise forking could copy a lock another thread holds, so workers
-    fork from a forkserver that has loaded the runner and the plugins instead."""
-    import multiprocessing as mp
-    import threading
-
-    if threading.active_count() == 1:
-        return mp.get_context("fork")
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["workbench.study.execute", "workbench.study.warm"])
-    return ctx
-
-
-def one_blas_thread() -> None:
-    """Initialiser of pool workers: one BLAS thread each. With a worker per core, more
-    threads per worker only contend for the cores (numpy is already loaded when a worker is
-    forked, so environment variables come too late; threadpoolctl sets the limit at run
-    time, and without it workers keep the default)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(1)
 
 
 def run_local_pool(groups: list[list[CaseJob]], workers: int, retries: int,

@@ -27,12 +27,12 @@ from typing import Any, Literal
 
 from pydantic import Field, ValidationError
 
-from workbench import __version__
 from workbench.case.loader import load_case
 from workbench.case.messages import render
 from workbench.case.schema import Section
 from workbench.errors import CaseError, StressgeoError
-from workbench.run.cache import content_key
+from workbench.services.cache import content_key
+from workbench.version import __version__
 
 
 class SweepSettings(Section):
@@ -297,7 +297,7 @@ def validate_cases(sweep: Sweep, workers: int = 1) -> None:
     if workers > 1 and len(jobs) > workers:
         from concurrent.futures import ProcessPoolExecutor
 
-        from workbench.study.execute import one_blas_thread, pool_context
+        from workbench.study.pool import one_blas_thread, pool_context
 
         with ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(),
                                  initializer=one_blas_thread) as pool:

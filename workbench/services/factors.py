@@ -1,7 +1,7 @@
 """Sparse LU factorisations reused by content: within a process, and on disk on request.
 
 A backend calls :func:`splu` instead of scipy's. Inside a cached run
-(:func:`workbench.run.cache.reuse`) a matrix equal, entry for entry and with the same
+(:func:`workbench.services.cache.reuse`) a matrix equal, entry for entry and with the same
 options, to one factorised before gets the same factors back: a case that changes only its
 loads, the superposed solves of a domain with holes and the behaviour tests then solve by
 substitution instead of factorising again. Outside a cached run (``--no-cache``, a
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.run.cache import env_number, reusing, stage_cache
+from workbench.services.cache import env_number, reusing, stage_cache
 
 #: factorisations kept in memory at most
 MAX_ENTRIES = 4

@@ -1,5 +1,5 @@
-"""`stressgeo`: run, check, report and list cases and plugins, and run sweeps; plugins add
-commands of their own (`stressgeo bench` is one). A thin shell over the Python API.
+"""`stressgeo`: run, check, report and list cases and plugins; plugin commands add the
+rest (`stressgeo sweep` and `stressgeo bench` are two). A thin shell over the Python API.
 
 Exit status: 0 when the run (or check) succeeded, 2 for a problem with an input (case file,
 packing or domain file, output folder), 1 for a failed computation. Errors are one line on
@@ -116,7 +116,6 @@ EXAMPLES = {
     "check": "example:\n  stressgeo check cases/aniso-mms.toml",
     "report": "example:\n  stressgeo report out",
     "plugins": "example:\n  stressgeo plugins --json > plugins.json",
-    "sweep": "example:\n  stressgeo sweep cases/sweeps/stripes.sweep.toml --workers 2",
 }
 BUILTIN = (*EXAMPLES, "--version")   # these never need the plugins' commands
 
@@ -146,12 +145,10 @@ def plugin_commands() -> list:
     return [reg.get("command", name) for name in reg.names("command") if name not in EXAMPLES]
 
 
-def build_parser(commands: list | None = None, command: str | None = None
-                 ) -> argparse.ArgumentParser:
+def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
     """The command line: the built-in commands, then ``commands`` (plugin Command classes;
-    default: every installed one). ``command`` given (the built-in command about to run),
-    the sweep arguments, which import the study package, are defined only for `sweep`."""
-    from workbench import __version__
+    default: every installed one: `sweep` and `bench` are two)."""
+    from workbench.version import __version__
 
     commands = plugin_commands() if commands is None else commands
     examples = [e.split("\n", 1)[1] for e in EXAMPLES.values()]
@@ -180,11 +177,6 @@ def build_parser(commands: list | None = None, command: str | None = None
     pl = _sub(sub, "plugins", "list every installed component")
     pl.add_argument("--json", action="store_true", help="machine-readable listing")
     pl.set_defaults(func=_cmd_plugins)
-    sw = _sub(sub, "sweep", "run a sweep file (a base case plus axes) and tabulate its cases")
-    if command in (None, "sweep"):
-        from workbench.study.command import add_arguments as add_sweep_arguments
-
-        add_sweep_arguments(sw)
     for cmd in commands:
         cp = _sub(sub, cmd.name, cmd.description, cmd.example)
         cmd.add_arguments(cp)
@@ -208,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
               "appears once its distribution is installed (after an update that adds one: "
               "pip install -e .)", file=sys.stderr)
         return 2
-    args = build_parser(commands, argv[0] if builtin else None).parse_args(argv)
+    args = build_parser(commands).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
         return args.func(args)

@@ -47,7 +47,7 @@ class Polynomial:
     def expr(self) -> sp.Expr:
         import sympy as sp
 
-        from workbench.case.expressions import symbols
+        from workbench.fields.expressions import symbols
 
         x, y = symbols()["x"], symbols()["y"]
         return sp.Add(sp.Integer(0), *[sp.Float(a) * x**i * y**j

@@ -14,8 +14,8 @@ from workbench.errors import CaseError, LoadingError
 
 if TYPE_CHECKING:
     from workbench.case.loader import Case
+    from workbench.continuum.boundary_data import BoundaryData
     from workbench.continuum.fabric import FabricField
-    from workbench.continuum.loading import BoundaryData
     from workbench.continuum.problem import ExactSolution
     from workbench.geometry.domain import Domain
     from workbench.plugin.components import Context
@@ -46,7 +46,7 @@ class CaseLoads:
 
     def rhs(self, fabric: FabricField, exact: ExactSolution | None):
         """The right-hand side f of Δ(F:∇∇ψ) = f (manufactured solutions only), or None."""
-        from workbench.case.expressions import ScalarField, parse
+        from workbench.fields.expressions import ScalarField, parse
 
         loading = self.case.model.loading
         if loading is not None and loading.rhs is not None:
@@ -58,12 +58,12 @@ class ExactLoads(CaseLoads):
     """kind = "exact": ψ given; boundary data, source and errors from it."""
 
     def _psi(self):
-        from workbench.case.expressions import ScalarField
+        from workbench.fields.expressions import ScalarField
 
         return ScalarField.parse(self.case.model.loading.psi)
 
     def boundary(self, domain, fabric=None):
-        from workbench.continuum.loading import ExactBoundaryData
+        from workbench.continuum.boundary_data import ExactBoundaryData
 
         return ExactBoundaryData(self._psi())
 
@@ -73,8 +73,8 @@ class ExactLoads(CaseLoads):
         return ExactSolution(self._psi())
 
     def rhs(self, fabric, exact):
-        from workbench.case.expressions import ScalarField
         from workbench.continuum.problem import manufactured_rhs
+        from workbench.fields.expressions import ScalarField
 
         given = super().rhs(fabric, exact)
         if given is not None:
@@ -97,7 +97,7 @@ class UniformLoads(CaseLoads):
         return s.xx, s.yy, s.xy
 
     def boundary(self, domain, fabric=None):
-        from workbench.continuum.loading import ExactBoundaryData, uniform_stress_psi
+        from workbench.continuum.boundary_data import ExactBoundaryData, uniform_stress_psi
 
         return ExactBoundaryData(uniform_stress_psi(*self._stress()))
 
@@ -105,7 +105,7 @@ class UniformLoads(CaseLoads):
         """The uniform stress, when it solves the equation: Δ(F:∇∇ψ) = (ΔF):∇∇ψ for constant
         ∇∇ψ, so only where (ΔF):∇∇ψ = 0 (docs/theory.md §4); otherwise it is the load, not
         the answer, and no error is reported against it."""
-        from workbench.continuum.loading import uniform_stress_psi
+        from workbench.continuum.boundary_data import uniform_stress_psi
         from workbench.continuum.problem import ExactSolution
         from workbench.continuum.stress import hessian_matrix_from_stress
         from workbench.continuum.verdict import sample_points
@@ -130,14 +130,14 @@ class TractionLoads(CaseLoads):
 
     def tractions(self, domain: Domain) -> dict:
         from workbench.case.loader import traction_tables
-        from workbench.continuum.loading import ExpressionTraction
+        from workbench.continuum.boundary_data import ExpressionTraction
 
         curved = domain.curved_parts
         return {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
                 for part, t in traction_tables(self.case).items()}
 
     def boundary(self, domain, fabric=None):
-        from workbench.continuum.loading import TractionBoundaryData
+        from workbench.continuum.boundary_data import TractionBoundaryData
 
         return TractionBoundaryData(domain, self.tractions(domain))
 

@@ -28,14 +28,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench.case.limits import (
+from workbench.errors import ExpressionError, abbreviate
+from workbench.fields.limits import (
     MAX_CONSTANT,
     MAX_EXPONENT,
     MAX_LENGTH,
     check_shape,
     symbolic_budget,
 )
-from workbench.errors import ExpressionError, abbreviate
 
 if TYPE_CHECKING:
     import sympy as sp
@@ -417,7 +417,7 @@ def _diff(expr: sp.Expr, wrt: tuple[str, ...]) -> sp.Expr:
 class ScalarField:
     """A scalar function of (x, y): exact sympy form plus a vectorised numpy form (the
     numpy form of an expression is built once per process, whoever asks for it). Pickled,
-    it travels as expression text and comes back without sympy (workbench.case.portable)."""
+    it travels as expression text and comes back without sympy (workbench.fields.portable)."""
 
     def __init__(self, expr: sp.Expr, _func: Callable | None = None):
         self._expr, self._blob = expr, None
@@ -441,7 +441,7 @@ class ScalarField:
         return self._expr
 
     def __reduce__(self):
-        from workbench.case.portable import field_state
+        from workbench.fields.portable import field_state
 
         return _restore_field, field_state(self.expr)
 

@@ -1,5 +1,5 @@
 """The ``stressgeo`` program: process settings that must come before numpy and scipy are
-imported, then the command line (:mod:`workbench.run.cli`). A Python caller of the API keeps
+imported, then the command line (:mod:`workbench.cli.main`). A Python caller of the API keeps
 its own settings; only this program makes them."""
 
 from __future__ import annotations
@@ -42,6 +42,6 @@ def main() -> int:
         os.environ.setdefault(name, value)
     for name in LAZY_MODULES:
         _bind_lazily(name)
-    from workbench.run.cli import main as command_line
+    from workbench.cli.main import main as command_line
 
     return command_line()

@@ -18,10 +18,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from workbench.case.expressions import ScalarField, numeric
-from workbench.case.polynomial import Polynomial
 from workbench.continuum.equilibrium import check_equilibrium
 from workbench.errors import LoadingError
+from workbench.fields.expressions import ScalarField, numeric
+from workbench.fields.polynomial import Polynomial
 from workbench.geometry.boundary import composite_rule, traction_breakpoints
 from workbench.geometry.domain import Arc, Domain, Piece
 

@@ -1,7 +1,7 @@
 """Symbolic fields that travel without sympy: how a ScalarField is pickled.
 
 A field is stored as the case-file expression text of its sympy form (printed here in the
-grammar that workbench.case.expressions reads, so restoring it is the same safe ast walk as
+grammar that workbench.fields.expressions reads, so restoring it is the same safe ast walk as
 reading a case file) together with the pickled sympy form itself. Restored, it evaluates
 through the numeric walk at once and loads sympy only if someone asks for its exact form or a
 derivative. An expression the grammar cannot say (a delta function, say) is stored symbolic
@@ -59,7 +59,7 @@ def to_text(e: sp.Expr) -> str:
 
 def field_state(expr) -> tuple[str | None, bytes]:
     """What pickle stores for a ScalarField: its case-grammar text (None when it has none)
-    and the pickled sympy form (restored by workbench.case.expressions)."""
+    and the pickled sympy form (restored by workbench.fields.expressions)."""
     blob = pickle.dumps(expr)
     try:
         text = to_text(expr)

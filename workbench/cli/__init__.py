@@ -1,0 +1,1 @@
+"""The ``stressgeo`` command line, above the runner and the sweeps."""
