@@ -176,7 +176,8 @@ GEO_CLOSED = ("Point(1) = {0,0,0};\nPoint(2) = {1,0,0};\nPoint(3) = {1,1,0};\n"
 
 
 @pytest.mark.parametrize("name, content, fragments", [
-    ("bad.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2;\n", ["gmsh rejects the script", "line 2"]),
+    ("bad.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2;\n", ["bad.geo', line 2", "not closed"]),
+    ("bad2.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2,};\n", ["gmsh rejects the script"]),
     ("open.geo", GEO_CLOSED.replace("Line(3) = {3,1};\n", ""),
      ["the boundary is not a set of closed curves", "ends a boundary curve"]),
     ("empty.geo", "// nothing\n", ["defines no curves"]),

@@ -205,12 +205,13 @@ def test_a_residual_that_overflowed_is_a_solver_error(backend):
 
 @pytest.mark.requires("gmsh")
 def test_a_domain_script_that_runs_too_long_is_stopped_by_check(tmp_path):
-    """A .geo script is a program (gmsh's For loops): reading it runs under the same limit,
-    before the symbolic budget, so check names the script and the key, exit 2."""
+    """A .geo script the allow-list accepts can still be slow (a union of 3000 OpenCASCADE
+    disks): reading it runs under the same limit, before the symbolic budget, so check
+    names the script and the key, exit 2."""
     script = tmp_path / "slow.geo"
-    script.write_text("s = 0;\nFor i In {1:2000000000}\n  s = s + 1;\nEndFor\n"
-                      "Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {1, 1, 0};\n"
-                      "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 1};\n")
+    script.write_text('SetFactory("OpenCASCADE");\nFor i In {1:3000}\n'
+                      "  Disk(i) = {0.001*i, 0.0007*i, 0, 0.05};\nEndFor\n"
+                      "BooleanUnion{ Surface{1}; Delete; }{ Surface{2:3000}; Delete; }\n")
     text = case_text(domain='shape = "file"\nfile = "slow.geo"', backend="mfem", h=0.25)
     p = write(tmp_path, text.replace("h = 0.25", "h = 0.25\nmesh_time_limit = 0.5"))
     line = refused(p)

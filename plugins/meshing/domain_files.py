@@ -59,9 +59,13 @@ class GmshScriptReader(DomainReader):
     requires = {"gmsh": "pip install 'stressgeo[mfem]'"}
 
     def read(self, path: Path) -> Domain:
-        """Within the run's meshing time limit: a script can loop, or ask for a fine mesh."""
+        """The script checked through the allow-list first (geometry only, bounded loops:
+        :mod:`.geo_script`), then meshed within the run's meshing time limit."""
         from workbench.services.sizes import within_mesh_time_limit
 
+        from .geo_script import read_script
+
+        read_script(path)   # refused here, before gmsh sees it
         return within_mesh_time_limit(lambda: self._read(path),
                                       what=f"reading the domain script {str(path)!r}",
                                       hint="simplify the script (its loops, its mesh sizes)")
@@ -74,11 +78,16 @@ class GmshScriptReader(DomainReader):
         except ImportError:
             raise CaseError(f"reading the gmsh script {str(path)!r} needs the Python package "
                             "gmsh (pip install 'stressgeo[mfem]')", key="domain.file") from None
+        from .geo_script import checked_copy
+
         gmsh.initialize(["-noenv"])
         try:
             gmsh.option.setNumber("General.Terminal", 0)
             try:
-                gmsh.open(str(path))
+                with checked_copy(path) as copy:
+                    gmsh.open(str(copy))
+            except CaseError:
+                raise
             except Exception as exc:  # gmsh raises a bare Exception with its parser's words
                 raise CaseError(f"gmsh rejects the script {str(path)!r}: "
                                 f"{abbreviate(str(exc), 160)}", key="domain.file") from None
@@ -86,7 +95,11 @@ class GmshScriptReader(DomainReader):
                 raise CaseError(f"the gmsh script {str(path)!r} defines no curves (a domain "
                                 "needs closed boundary curves)", key="domain.file")
             x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(-1, -1)
-            gmsh.option.setNumber("Mesh.MeshSizeMax", max(x1 - x0, y1 - y0) / 2000)
+            # the script's own sizes (a point's size of 1e-9, a size factor) are overridden
+            size = max(x1 - x0, y1 - y0) / 2000
+            gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size)
             try:
                 gmsh.model.mesh.generate(1)
             except Exception as exc:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import SolverError
+from workbench.errors import CaseError, SolverError
 from workbench.geometry.boundary import boundary_edges
 from workbench.geometry.domain import Arc, Domain
 from workbench.services.sizes import estimate_triangles, within_mesh_time_limit
@@ -81,8 +81,21 @@ class GmshMesher:
         self.mesh, self._cad = make() if key is None else reusable("mesh", key, make)
         if self._gmsh is None and self._cad and self.domain.shape == "file":
             self._start()
-            self._gmsh.open(str(self.domain.params["file"]))
+            self._open(Path(self.domain.params["file"]))
         return self
+
+    def _open(self, path: Path) -> None:
+        """gmsh opens the file; a .geo script only as a copy checked by the allow-list."""
+        if path.suffix.lower() != ".geo":
+            self._gmsh.open(str(path))
+            return
+        from .geo_script import checked_copy
+
+        try:
+            with checked_copy(path) as copy:
+                self._gmsh.open(str(copy))
+        except CaseError as exc:
+            raise SolverError(f"mfem: {exc.detail}") from None
 
     def _cache_key(self) -> str | None:
         """The mesh's key in the stage cache: the domain's geometry (a mesh file by its bytes),
@@ -222,8 +235,12 @@ class GmshMesher:
         gmsh = self._gmsh
         if not path.exists():
             raise SolverError(f"mfem: domain file {str(path)!r} does not exist")
-        gmsh.open(str(path))
-        if path.suffix == ".geo":
+        self._open(path)
+        if path.suffix.lower() == ".geo":
+            # a script's point sizes may grade the mesh, down to a tenth of the finest size
+            # asked for (not to a size of 1e-9, which the unknowns estimate cannot see)
+            gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", min(self.h, self.refine_h) / 10)
             gmsh.option.setNumber("Mesh.MeshSizeMax", self.h)
             self._size_field()
             gmsh.model.mesh.generate(2)

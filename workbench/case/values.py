@@ -39,9 +39,7 @@ def sample_points(domain: Domain) -> tuple[np.ndarray, np.ndarray]:
     from workbench.continuum.verdict import sample_points as grid
 
     inside, _ = grid(domain, INTERIOR_SAMPLES)
-    u = np.linspace(0.0, 1.0, BOUNDARY_SAMPLES)
-    boundary = np.concatenate([p.point(u) for p in domain.pieces])
-    return inside, boundary
+    return inside, domain.boundary_points(BOUNDARY_SAMPLES)
 
 
 def first_bad(values, points: np.ndarray) -> str | None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -144,31 +145,45 @@ class Domain:
 
     def boundary_points(self, per_piece: int = 200) -> np.ndarray:
         u = np.linspace(0.0, 1.0, per_piece)
-        return np.concatenate([p.point(u) for p in self.pieces])
+        pieces = self.pieces
+        out = np.empty((len(pieces), per_piece, 2))
+        seg = np.array([isinstance(p, Segment) for p in pieces], dtype=bool)
+        if seg.any():   # straight pieces at once: a polygon may have many thousand
+            a = np.array([p.start for p, s in zip(pieces, seg, strict=True) if s], dtype=float)
+            b = np.array([p.end for p, s in zip(pieces, seg, strict=True) if s], dtype=float)
+            out[seg] = a[:, None, :] * (1 - u)[None, :, None] + b[:, None, :] * u[None, :, None]
+        for k in np.flatnonzero(~seg):
+            out[k] = pieces[k].point(u)
+        return out.reshape(-1, 2)
 
-    @property
+    @cached_property
     def bbox(self) -> tuple[float, float, float, float]:
-        pts = self.boundary_points()
-        return (*pts.min(axis=0), *pts.max(axis=0))
+        pts = np.concatenate([self.outline(k, 200) for k in range(len(self.loops))])
+        return tuple(float(v) for v in (*pts.min(axis=0), *pts.max(axis=0)))
 
-    @property
+    @cached_property
     def diameter(self) -> float:
-        """Domain scale L: the largest distance between two points of Ω (README, verdict)."""
+        """Domain scale L: the largest distance between two points of Ω (README, verdict);
+        for a polygon the hull's diameter by rotating calipers (O(n log n) in its vertices)."""
         if self.shape == "rectangle":
             x0, y0, x1, y1 = self.params["bounds"]
             return float(np.hypot(x1 - x0, y1 - y0))
         if self.shape in ("disk", "annulus"):
             return 2.0 * float(self.params.get("radius", self.params.get("outer")))
-        from scipy.spatial import ConvexHull
-
-        pts = self.outline(0)
-        hull = pts[ConvexHull(pts).vertices]
-        d = hull[:, None, :] - hull[None, :, :]
-        return float(np.sqrt((d**2).sum(-1)).max())
+        return hull_diameter(self.outline(0))
 
     def outline(self, loop: int, arc_points: int = 256) -> np.ndarray:
         """The loop as a closed polygon (vertices; arcs sampled finely)."""
-        return np.concatenate([p.vertices(arc_points) for p in self.loops[loop]])
+        key = (loop, arc_points)
+        cache = self.__dict__.setdefault("_outlines", {})
+        if key not in cache:
+            pieces = self.loops[loop]
+            if all(isinstance(p, Segment) for p in pieces):
+                cache[key] = np.array([p.start for p in pieces], dtype=float)
+            else:
+                cache[key] = np.concatenate([p.vertices(arc_points) for p in pieces])
+            cache[key].setflags(write=False)
+        return cache[key]
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """True for points inside Ω (boundary included up to round-off)."""
@@ -189,17 +204,68 @@ class Domain:
         return best, us[best, cols], ds[best, cols]
 
 
-def _inside_polygon(points: np.ndarray, poly: np.ndarray, chunk: int = 4096) -> np.ndarray:
-    """Even-odd ray casting, in chunks of points so memory stays bounded."""
-    x0, y0 = poly[:, 0][None, :], poly[:, 1][None, :]
-    x1, y1 = np.roll(poly[:, 0], -1)[None, :], np.roll(poly[:, 1], -1)[None, :]
-    dy = np.where(y1 == y0, 1.0, y1 - y0)
-    out = np.empty(len(points), dtype=bool)
-    for a in range(0, len(points), chunk):
-        x, y = points[a:a + chunk, 0][:, None], points[a:a + chunk, 1][:, None]
-        crosses = ((y0 > y) != (y1 > y)) & (x < (x1 - x0) * (y - y0) / dy + x0)
-        out[a:a + chunk] = (crosses.sum(axis=1) % 2) == 1
-    return out
+def hull_diameter(points: np.ndarray) -> float:
+    """The largest distance between two of the points: the convex hull's antipodal pairs by
+    rotating calipers (O(n log n) for the hull, O(h) after)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.asarray(points, dtype=float)
+    try:
+        hull = pts[ConvexHull(pts).vertices]   # counter-clockwise
+    except (QhullError, ValueError):   # collinear or too few points: the extreme pair
+        d = pts - pts.mean(axis=0)
+        axis = np.linalg.svd(d, full_matrices=False)[2][0]
+        t = d @ axis
+        return float(np.linalg.norm(pts[np.argmax(t)] - pts[np.argmin(t)]))
+    h, xy = len(hull), hull.tolist()   # plain floats: the walk below is scalar
+
+    def area2(i, j, k):   # twice the triangle's area
+        (ax, ay), (bx, by), (cx, cy) = xy[i % h], xy[j % h], xy[k % h]
+        return abs((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
+
+    best, j = 0.0, 1
+    for i in range(h):   # the edge (i, i+1) and its farthest vertex j advance together
+        while area2(i, i + 1, j + 1) > area2(i, i + 1, j):
+            j += 1
+        for a in (i, i + 1):
+            (ax, ay), (bx, by) = xy[a % h], xy[j % h]
+            best = max(best, (ax - bx) ** 2 + (ay - by) ** 2)
+    return float(np.sqrt(best))
+
+
+def _inside_polygon(points: np.ndarray, poly: np.ndarray, budget: int = 1 << 22) -> np.ndarray:
+    """Even-odd ray casting: each edge is tested only against the points within its span in
+    y (sorted points, searchsorted), in batches of at most ``budget`` pairs, so that a
+    polygon of many thousand vertices costs the crossings, not points × edges."""
+    points = np.asarray(points, dtype=float)
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    x0, y0 = poly[:, 0], poly[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    order = np.argsort(points[:, 1], kind="stable")
+    ys = points[order, 1]
+    # (y0 > y) != (y1 > y)  <=>  min(y0, y1) <= y < max(y0, y1)
+    start = np.searchsorted(ys, np.minimum(y0, y1), side="left")
+    counts = np.searchsorted(ys, np.maximum(y0, y1), side="left") - start
+    edges = np.flatnonzero(counts > 0)
+    crossings = np.zeros(n, dtype=np.int64)
+    ends = np.cumsum(counts[edges])
+    first = 0
+    while first < len(edges):
+        last = int(np.searchsorted(ends, (ends[first - 1] if first else 0) + budget,
+                                   side="right"))
+        last = max(last, first + 1)
+        e = edges[first:last]
+        c = counts[e]
+        rep = np.repeat(e, c)
+        offset = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+        p = order[start[rep] + offset]
+        x, y = points[p, 0], points[p, 1]
+        cross = x < (x1[rep] - x0[rep]) * (y - y0[rep]) / (y1[rep] - y0[rep]) + x0[rep]
+        crossings += np.bincount(p[cross], minlength=n)
+        first = last
+    return (crossings % 2) == 1
 
 
 def rectangle(bounds) -> Domain:
