@@ -50,15 +50,25 @@ def sigma_difference(a, b) -> float:
 def solve_to_target(backend, problem, params):
     """Solve with increasing p (then smaller h) until the p/p+1 estimate meets
     ``params.target_error``; the returned solution's info holds the estimate and the path."""
+    from workbench.services.sizes import check_step_size, estimate_unknowns
+
     target = params.target_error
     t0 = time.perf_counter()
     steps: list[dict] = []
     h = params.h
+
+    def step(order: int, h: float):
+        """One solve of the path, refused before it is made when beyond the run's limits."""
+        ps = params.model_copy(update={"order": order, "h": h})
+        check_step_size(estimate_unknowns(backend, problem.domain, ps),
+                        f"target_error = {target:g}: the solve at p = {order}, h = {h:g}")
+        return backend.solve_once(problem, ps)
+
     for k in range(MAX_HALVINGS + 1):
         p = min(params.order if k == 0 else max(params.order, MAX_ORDER - 3), MAX_ORDER - 1)
-        prev = backend.solve_once(problem, params.model_copy(update={"order": p, "h": h}))
+        prev = step(p, h)
         while p < MAX_ORDER:
-            nxt = backend.solve_once(problem, params.model_copy(update={"order": p + 1, "h": h}))
+            nxt = step(p + 1, h)
             est = sigma_difference(prev, nxt)
             steps.append({"order": p, "h": h, "dofs": prev.dofs, "estimate": est})
             if est <= target:

@@ -26,7 +26,7 @@ import time
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
 from workbench.continuum.fabric import eigenvalues
@@ -39,6 +39,10 @@ from .mfem_linalg import linear_solve
 Point = list[float]
 
 
+#: refine_h may be at most this many times finer than h
+MIN_REFINE_RATIO = 1e-3
+
+
 class MFEMParams(Params):
     h: float = Field(gt=0, description="target mesh size (gmsh)")
     order: int = Field(default=3, ge=2, le=8, description="polynomial order p of ψ and w")
@@ -47,7 +51,8 @@ class MFEMParams(Params):
     refine: list[Point] = Field(default_factory=list,
                                 description="points near which the mesh is refined")
     refine_h: float | None = Field(default=None, gt=0,
-                                   description="mesh size at the refine points (default h/4)")
+                                   description="mesh size at the refine points (default h/4; "
+                                               "at least h/1000)")
     refine_grade: float = Field(default=0.5, gt=0, description="size growth per unit distance")
     structured: bool = Field(default=False,
                              description="rectangles: structured grid of n×n squares, each split "
@@ -66,6 +71,16 @@ class MFEMParams(Params):
         description="σ relative L2 error wanted: p (from order up to 8), then h, are raised "
                     "until the p/p+1 estimate meets it")
     chunk: int = Field(default=2048, ge=64, description="elements per batched assembly block")
+
+    @model_validator(mode="after")
+    def _refine_h_within_reach(self):
+        if self.refine_h is not None and self.refine_h < self.h * MIN_REFINE_RATIO:
+            raise ValueError(f"refine_h = {self.refine_h:g} is finer than "
+                             f"h/{1 / MIN_REFINE_RATIO:g} = {self.h * MIN_REFINE_RATIO:g} "
+                             f"(h = {self.h:g}); gmsh grades "
+                             "the mesh from refine_h to h, and a finer size than that does not "
+                             "mesh in a bounded time")
+        return self
 
 
 class MFEMSolution(Solution):

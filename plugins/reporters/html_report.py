@@ -177,6 +177,11 @@ def write_folder_index(folder: str | Path) -> Path:
             report = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
             raise ReportError(f"{path}: not a readable report.json ({exc})") from None
+        if not isinstance(report, dict) or "stressgeo" not in report or not all(
+                isinstance(report.get(k) or {}, dict) for k in ("errors", "comparison",
+                                                                "solver", "case")):
+            raise ReportError(f"{path}: not a stressgeo report.json (expected a table with "
+                              "a 'stressgeo' version and its sections as tables)")
         page = run / "index.html"
         if not page.exists() or page.stat().st_mtime < path.stat().st_mtime:
             case = run / "case.toml"

@@ -28,8 +28,10 @@ the wall exerts, 5-7 the contact point), written as ``f_ID[*]``; see :mod:`._lam
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+from pydantic import BeforeValidator
 
 from workbench import Context, PackingSource, Params, hookimpl
 from workbench.grains.packing import Packing
@@ -45,6 +47,18 @@ from ._lammps_dump import (
 )
 from ._lammps_walls import read_walls
 from ._text import fail, first_of_pairs, head_lines, integer_column, map_ids, read_lines
+
+
+def _type_keys(table):
+    """type_radius = {1 = 0.5}: TOML table keys are strings; whole-number keys are types."""
+    if not isinstance(table, dict):
+        return table
+    out = {}
+    for k, v in table.items():
+        if isinstance(k, str) and k.strip().lstrip("+").isdigit():
+            k = int(k)
+        out[k] = v
+    return out
 
 
 class LocalColumns(Params):
@@ -73,8 +87,8 @@ class DumpParams(Params):
     radius_column: str = "radius"
     #: radius of every atom, when the dump has no radius column (dump atom)
     radius: float | None = None
-    #: radius per atom type, e.g. {1 = 0.5, 2 = 0.4}
-    type_radius: dict[int, float] | None = None
+    #: radius per atom type, e.g. {1 = 0.5, 2 = 0.4} (TOML keys are strings: "1" is type 1)
+    type_radius: Annotated[dict[int, float], BeforeValidator(_type_keys)] | None = None
     #: a LAMMPS data file (write_data) whose diameters give the radii by atom id
     data_file: str | None = None
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+from pydantic import Field
 
 from workbench import Context, PackingSource, Params, hookimpl
 from workbench.errors import PackingError
@@ -35,26 +36,32 @@ if TYPE_CHECKING:
     from scipy.spatial import Delaunay
 
 
+#: Lloyd rounds a synthetic packing may ask for
+MAX_LLOYD = 200
+
+
 class SyntheticParams(Params):
     #: box [Lx, Ly] (final coordinates, from the origin) or a target number of grains (square)
     size: list[float] | int = 2000
-    seed: int = 0
+    #: numpy's generator takes seeds from 0 to 2^64 - 1
+    seed: int = Field(0, ge=0, le=2**64 - 1)
     #: √(mean loop area) of the reference network, length units
-    loop_size: float = 1.6
+    loop_size: float = Field(1.6, gt=0)
     #: principal stretch ratio of the affine map A (1 = isotropic)
-    stretch: float = 1.0
+    stretch: float = Field(1.0, gt=0)
     #: direction of the larger stretch, degrees from x
     angle: float = 0.0
     #: linear gradient of the local stretch a(u), per unit length along the modulation direction
     gradient: float = 0.0
     #: stripes: a(u) gets amplitude·sin(2π u / period)
-    stripes_period: float | None = None
+    stripes_period: float | None = Field(None, gt=0)
     stripes_amplitude: float = 0.0
     #: direction u of the modulation, degrees from x
     modulation_angle: float = 0.0
     periodic: bool = False
-    #: Lloyd relaxation rounds of the seeds
-    lloyd: int = 10
+    #: Lloyd relaxation rounds of the seeds (each a Voronoi tessellation of every seed; the
+    #: seeds have settled long before MAX_LLOYD)
+    lloyd: int = Field(10, ge=0, le=MAX_LLOYD)
     #: friction coefficient recorded in the packing (z = 3 stability needs friction; used by
     #: the Coulomb check of docs/theory.md §8); none by default
     mu: float | None = None

@@ -3,6 +3,8 @@ and the keys that would have been accepted."""
 
 from __future__ import annotations
 
+import difflib
+
 from pydantic import BaseModel, ValidationError
 
 from workbench.errors import format_key
@@ -34,12 +36,33 @@ def render(exc: ValidationError, model: type[BaseModel],
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             allowed = allowed_keys(model, tuple(err["loc"]))
-            msg = "unknown key" + (f"; expected one of {', '.join(allowed)}" if allowed else "")
+            msg = "unknown key" + did_you_mean(str(loc[-1]), allowed or []) + \
+                (f"; expected one of {', '.join(allowed)}" if allowed else "")
         elif err["type"] == "missing":
-            msg = "missing required key"
+            msg = "missing required key" + _given_instead(err, model)
         elif "input" in err and err["type"].endswith("_type"):
             msg += f" (got {type(err['input']).__name__} {err['input']!r})"
         lines.append(f"{format_key(key)}: {msg}" if key else msg)
     return "; ".join(lines), first_key or ""
 
 
+
+
+def did_you_mean(key: str, choices) -> str:
+    """'; did you mean 'backend'?' for the closest of choices to a mistyped key, or ''."""
+    close = difflib.get_close_matches(key, [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _given_instead(err: dict, model: type[BaseModel]) -> str:
+    """For a missing key: the unknown key of the same table that looks like it (a typo of
+    a required key is an unknown key too; both are named in one message)."""
+    given = err.get("input")
+    if not isinstance(given, dict):
+        return ""
+    known = allowed_keys(model, tuple(err["loc"])) or []
+    leaf = str(err["loc"][-1])
+    strays = [str(k) for k in given if str(k) not in known]
+    close = difflib.get_close_matches(leaf, strays, n=1, cutoff=0.6)
+    return (f"; the table has {close[0]!r}, not a key it knows (did you mean {leaf!r}?)"
+            if close else "")

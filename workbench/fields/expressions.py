@@ -283,8 +283,8 @@ def _tree(text: str | float | int) -> ast.Expression:
                                   f"large (at most {MAX_CONSTANT:g})")
         return ast.Expression(ast.Constant(text))
     if len(text) > MAX_LENGTH:
-        raise ExpressionError(f"expression {abbreviate(text)!r}: longer than {MAX_LENGTH} "
-                              "characters")
+        raise ExpressionError(f"expression {abbreviate(text)!r}: longer than MAX_LENGTH = "
+                              f"{MAX_LENGTH:,} characters")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
@@ -292,8 +292,37 @@ def _tree(text: str | float | int) -> ast.Expression:
                               f"({exc.msg})") from None
     except (RecursionError, MemoryError, ValueError):
         raise ExpressionError(f"expression {abbreviate(text)!r}: nested too deeply") from None
+    tree = ast.fix_missing_locations(_Balanced().visit(tree))
     check_shape(tree, text)
     return tree
+
+
+class _Balanced(ast.NodeTransformer):
+    """Long sums (a + b - c + ...) as balanced trees: Python parses a sum of n terms as n
+    nested additions, which the depth limit and the recursive builds would refuse for the
+    hundreds of terms of an expanded manufactured source; balanced, its depth is log2 n.
+    a - b becomes a + (-b) (the same number in floating point)."""
+
+    def visit_BinOp(self, node: ast.BinOp) -> ast.AST:
+        chain, cur = [], node
+        while isinstance(cur, ast.BinOp) and isinstance(cur.op, ast.Add | ast.Sub):
+            chain.append(cur)
+            cur = cur.left
+        if len(chain) < 8:   # short sums (and every other operation) as written
+            return self.generic_visit(node)
+        terms = [self.visit(cur)]
+        for link in reversed(chain):
+            right = self.visit(link.right)
+            terms.append(ast.UnaryOp(ast.USub(), right) if isinstance(link.op, ast.Sub)
+                         else right)
+        return _sum(terms)
+
+
+def _sum(terms: list[ast.AST]) -> ast.AST:
+    if len(terms) == 1:
+        return terms[0]
+    mid = len(terms) // 2
+    return ast.BinOp(_sum(terms[:mid]), ast.Add(), _sum(terms[mid:]))
 
 
 def _key(text: str | float | int, variables: Sequence[str]):

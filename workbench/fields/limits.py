@@ -11,9 +11,12 @@ from contextlib import contextmanager
 
 from workbench.errors import ExpressionError, abbreviate
 
-MAX_LENGTH = 2000
-MAX_NODES = 400
-MAX_DEPTH = 40
+#: characters of one expression: a manufactured source that sympy simplified for a graded
+#: anisotropic fabric is a few kB; generated ones reach 20 kB
+MAX_LENGTH = 32_000
+#: syntax-tree nodes (each name, number, operator and call is one)
+MAX_NODES = 40_000
+MAX_DEPTH = 100
 MAX_CALL_DEPTH = 8
 MAX_CONSTANT = 1e300
 MAX_EXPONENT = 1000
@@ -28,10 +31,11 @@ def check_shape(tree: ast.AST, text: str) -> None:
         node, depth, calls = stack.pop()
         count += 1
         calls += isinstance(node, ast.Call)
-        why = (f"more than {MAX_NODES} terms" if count > MAX_NODES else
-               f"nested more than {MAX_DEPTH} levels deep" if depth > MAX_DEPTH else
-               f"more than {MAX_CALL_DEPTH} nested function calls" if calls > MAX_CALL_DEPTH
-               else None)
+        why = (f"more than MAX_NODES = {MAX_NODES:,} syntax-tree nodes (names, numbers, "
+               "operators, calls)" if count > MAX_NODES else
+               f"nested more than MAX_DEPTH = {MAX_DEPTH} levels deep" if depth > MAX_DEPTH
+               else f"more than {MAX_CALL_DEPTH} nested function calls (MAX_CALL_DEPTH)"
+               if calls > MAX_CALL_DEPTH else None)
         if why:
             raise ExpressionError(f"expression {abbreviate(text)!r}: {why}; simplify it")
         stack.extend((child, depth + 1, calls) for child in ast.iter_child_nodes(node))

@@ -10,8 +10,10 @@ from __future__ import annotations
 from workbench.errors import ComputationError, StressgeoError, abbreviate
 
 
-def as_workbench_error(exc: BaseException, stage: str) -> StressgeoError:
-    """The workbench error that reports exc, raised in the given stage."""
+def as_workbench_error(exc: BaseException, stage: str,
+                       component: str | None = None) -> StressgeoError:
+    """The workbench error that reports exc, raised in the given stage (by ``component``,
+    "backend 'fd'", when a plugin ran it)."""
     if isinstance(exc, StressgeoError):
         return exc
     if isinstance(exc, MemoryError):
@@ -22,9 +24,10 @@ def as_workbench_error(exc: BaseException, stage: str) -> StressgeoError:
                                "too deeply to process")
     else:
         what = abbreviate(str(exc).strip().splitlines()[0] if str(exc).strip() else "", 160)
+        where = f"in {component}: " if component else ""
         err = ComputationError(f"stage {stage!r} failed: {type(exc).__name__}"
-                               f"{': ' + what if what else ''} (a bug or an unsupported "
-                               "input; run with --debug for the traceback)")
+                               f"{': ' + what if what else ''} ({where}a bug or an "
+                               "unsupported input; run with --debug for the traceback)")
     err.__cause__ = exc
     return err
 

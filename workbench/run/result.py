@@ -88,10 +88,24 @@ class RunResult:
         rep["files"] = sorted({p.name for p in self.outputs} | {"report.json"})
         return rep
 
+    def _component(self, stage: str) -> str | None:
+        """The plugin that runs a stage ("backend 'fd'"), or None for the core's own."""
+        m = self.case.model
+        named = {"packing": ("packing", m.packing.source if m.packing else None),
+                 "fabric": ("fabric", m.fabric.estimator),
+                 "solve": ("backend", m.solver.backend if m.solver else None)}
+        kind, name = named.get(stage, ("reporter", stage.removeprefix("report:"))
+                               if stage.startswith("report:") else (None, None))
+        if name is None:
+            return None
+        from workbench.run.stages import component
+
+        return component(kind, name)
+
     def fail(self, exc: BaseException, stage: str) -> None:
         """Record the first failure of the run, as a workbench error of that stage."""
         if self.error is None:
-            err = as_workbench_error(exc, stage)
+            err = as_workbench_error(exc, stage, self._component(stage))
             if not isinstance(err, CaseError) and self.case.file not in str(err):
                 try:  # name the case file in every message
                     named = type(err)(f"{self.case.file}: {stage}: {err}")

@@ -21,11 +21,12 @@ from workbench.case.loader import Case, load_case
 from workbench.case.loads import case_loads
 from workbench.continuum.problem import Problem
 from workbench.continuum.verdict import with_behaviour
-from workbench.errors import StressgeoError
+from workbench.errors import EXIT_COMPUTATION, StressgeoError
 from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
 from workbench.run.behaviour import Behaviour
+from workbench.run.contract import calling
 from workbench.run.failures import failure_fields
 from workbench.run.result import RunResult
 from workbench.run.validate import validate_case
@@ -142,6 +143,22 @@ class Runner:
         if self.from_disk:
             result.extra["cached_on_disk"] = list(dict.fromkeys(self.from_disk))
         if write:
+            self.write_reports(result, outdir)
+        return result
+
+    def failed(self, exc: BaseException, stage: str, out: str | Path | None,
+               write: bool) -> RunResult:
+        """The result of a run that failed before its stages (a plugin failing while the
+        case was validated), with its report.json when the run writes files."""
+        result = RunResult(case=self.case, domain=None)
+        result.fail(exc, stage)
+        if write:
+            outdir = self.case.output_dir(out)
+            try:
+                check_output_dir(outdir, "--out" if out is not None else "[output] dir")
+            except StressgeoError as err:
+                result.fail(err, "output")
+                return result
             self.write_reports(result, outdir)
         return result
 
@@ -278,8 +295,9 @@ class Runner:
             reporter = self.registry.get("reporter", fmt)()
             t0 = time.perf_counter()
             try:
-                written += reporter.write(result, staged.path,
-                                          self.case.params.get(f"output.{fmt}"))
+                written += calling(stages.component("reporter", fmt), lambda r=reporter, f=fmt:
+                                   r.write(result, staged.path,
+                                           self.case.params.get(f"output.{f}")))
             except Exception as exc:
                 result.fail(exc, f"report:{fmt}")
             result.outputs = [staged.final(p) for p in written]
@@ -290,6 +308,7 @@ class Runner:
                                                     "file": self.case.file},
                  "status": "failed", **failure_fields(result.error, result.failed_stage)},
                 indent=2) + "\n"))
+        staged.keep_only(written)   # a failed reporter's partial file is not kept
         try:
             staged.commit()
         except StressgeoError as exc:
@@ -307,5 +326,12 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
     if not isinstance(case, Case):
         case = load_case(case)
     runner = Runner(case, on_stage=on_stage, cache=cache)
-    runner.validate(out=out, write=write)
+    try:
+        runner.validate(out=out, write=write)
+    except StressgeoError as exc:
+        if exc.exit_code != EXIT_COMPUTATION:
+            raise   # an input problem: refused before anything runs, nothing written
+        return runner.failed(exc, "validate", out, write)
+    except Exception as exc:   # a plugin's bug met while validating: reported like a stage's
+        return runner.failed(exc, "validate", out, write)
     return runner.run(out=out, write=write)

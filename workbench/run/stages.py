@@ -30,17 +30,40 @@ if TYPE_CHECKING:
     from workbench.plugin.registry import Registry
 
 
+def component(kind: str, name: str) -> str:
+    """How messages name a component: "backend 'fd'"."""
+    from workbench.plugin.registry import KIND_TITLES
+
+    return f"{KIND_TITLES.get(kind, kind)} {name!r}"
+
+
 def load_packing(case: Case, registry: Registry, context: Context) -> Packing:
-    """The case's packing, from its packing source."""
-    comp = registry.get("packing", case.model.packing.source)
-    return comp().load(case.params["packing"], context)
+    """The case's packing, from its packing source (checked at the contract)."""
+    from workbench.run.contract import calling, check_packing
+
+    name = case.model.packing.source
+    comp = registry.get("packing", name)
+    packing = calling(component("packing", name),
+                      lambda: comp().load(case.params["packing"], context))
+    check_packing(packing, component("packing", name))
+    return packing
 
 
 def estimate_fabric(case: Case, registry: Registry, context: Context,
                     params=None) -> FabricField:
     """F(r) from the case's fabric estimator (with other parameters for an M sweep)."""
-    est = registry.get("fabric", case.model.fabric.estimator)()
-    return est.estimate(params if params is not None else case.params["fabric"], context)
+    from workbench.continuum.fabric import FabricField
+    from workbench.errors import PluginError
+    from workbench.run.contract import calling
+
+    name = case.model.fabric.estimator
+    est = registry.get("fabric", name)()
+    fabric = calling(component("fabric", name), lambda: est.estimate(
+        params if params is not None else case.params["fabric"], context))
+    if not isinstance(fabric, FabricField):
+        raise PluginError(f"{component('fabric', name)} returned {type(fabric).__name__}, "
+                          "not a FabricField")
+    return fabric
 
 
 def fabric_with_M(case: Case, registry: Registry, context: Context, M: float) -> FabricField:
@@ -94,11 +117,14 @@ def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classifi
 
     from workbench.case import values
     from workbench.continuum.verdict import boundary_definiteness, sample_points
+    from workbench.run.contract import calling, check_fabric_sample
 
     grid, _ = sample_points(domain, case.model.verdict.grid_points)
     _, boundary = values.sample_points(domain)
     points = np.concatenate([grid, boundary])
-    sample = values.sample_fabric(fabric, points)
+    name = component("fabric", case.model.fabric.estimator)
+    sample = calling(name, lambda: values.sample_fabric(fabric, points))
+    check_fabric_sample(sample, len(points), name)
     values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
     out = classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
     edge = boundary_definiteness(sample.F[len(grid):], boundary,
@@ -164,11 +190,19 @@ def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tupl
 def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
     """The continuum solution by the case's backend (holes handled by superposition)."""
     from workbench.continuum.holes import solve_with_holes
-    from workbench.services.sizes import mesh_time_limit
+    from workbench.services.sizes import mesh_time_limit, solve_size_limit
 
     backend = registry.get("backend", case.model.solver.backend)()
-    with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
-        return solve_with_holes(backend, problem, case.params["solver"])
+    solver = case.model.solver
+    from workbench.run.contract import calling, check_solution
+
+    name = component("backend", solver.backend)
+    with mesh_time_limit(solver.mesh_time_limit, case.file), \
+            solve_size_limit(solver.max_unknowns, case.file):
+        solution = calling(name, lambda: solve_with_holes(backend, problem,
+                                                          case.params["solver"]))
+    check_solution(solution, name)
+    return solution
 
 
 def coulomb(fabric: FabricField, packing: Packing, solution: Solution) -> dict | None:

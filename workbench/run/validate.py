@@ -46,6 +46,9 @@ def validate_case(case: Case, registry: Registry | None = None, *,
     that each is computed once), and with refuse_ill_posed a solve on a fabric that is not
     definite everywhere is refused with the message the run gives (a run refuses it itself,
     after reporting the verdict)."""
+    from workbench.services.cache import check_environment
+
+    check_environment()   # the budgets a run reads from the environment
     registry = registry or default_registry()
     try:
         _validate(case, registry, out, write, run, refuse_ill_posed)

@@ -87,22 +87,37 @@ def content_key(stage: str, *sections: dict, base_dir: Path, versions: tuple = (
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: budgets read from the environment: name -> (what it counts, largest accepted value);
+#: each must be a finite number >= 0 (inf, 1e400 and 'abc' are refused, naming the variable)
+ENV_BUDGETS = {"STRESSGEO_CACHE_MAX_MB": ("megabytes", 1e9),
+               "STRESSGEO_FACTOR_CACHE_MB": ("megabytes", 1e9),
+               "STRESSGEO_FACTOR_DISK_MB": ("megabytes", 1e9),
+               "STRESSGEO_FACTOR_DISK_SECONDS": ("seconds", 1e9)}
+
+
 def env_number(name: str, default: float) -> float:
-    """A non-negative number from the environment variable ``name`` (``default`` when unset);
-    anything else is an error naming the variable."""
+    """A finite number >= 0 from the environment variable ``name`` (``default`` when
+    unset), at most its ENV_BUDGETS limit; anything else is an error naming the variable."""
     text = os.environ.get(name)
     if text is None:
         return float(default)
+    what, most = ENV_BUDGETS.get(name, ("a number", 1e15))
     try:
         value = float(text)
     except ValueError:
         value = -1.0
-    if not value >= 0:
+    if not 0 <= value <= most:   # NaN, inf (and 1e400, which is inf) fail this too
         from workbench.errors import StressgeoError
 
-        raise StressgeoError(f"environment variable {name} = {text!r}: expected a number "
-                             ">= 0")
+        raise StressgeoError(f"environment variable {name} = {text!r}: expected a finite "
+                             f"number of {what} from 0 to {most:g}")
     return value
+
+
+def check_environment() -> None:
+    """Every budget set in the environment valid, before a run starts (one message)."""
+    for name in ENV_BUDGETS:
+        env_number(name, 0.0)
 
 
 def cache_dir() -> Path:

@@ -2,10 +2,12 @@
 
 A run never mixes its files with an earlier run's: reporters write into a fresh staging
 folder beside the output folder, which then replaces the output folder in two renames (no
-stale picture beside a new failed report). Because the whole folder is replaced, it must be
-one that only stressgeo runs write into: an existing folder is taken over only when it is
-empty or holds exactly the files its previous ``report.json`` lists. Files and folders get
-the modes the user's umask gives (not the 0600 of temporary files).
+stale picture beside a new failed report). A run never deletes a file it did not write: an
+existing folder is taken over only when it is empty or holds exactly the files its previous
+``report.json`` lists (a report without a ``files`` list vouches for itself only), and a
+file that appears in it while the run computes is moved into the new folder, not deleted.
+Only the files a reporter returns are kept (a failed reporter's partial file is removed).
+Files and folders get the modes the user's umask gives (not the 0600 of temporary files).
 """
 
 from __future__ import annotations
@@ -64,9 +66,19 @@ def _previous_files(outdir: Path) -> set[str] | None:
     if not isinstance(rep, dict) or "stressgeo" not in rep:
         return None
     files = rep.get("files")
-    if not isinstance(files, list):  # a report from before reports listed their files
-        return {p.name for p in outdir.iterdir()}
+    if not isinstance(files, list):  # a report that lists no files vouches for itself only
+        return {REPORT}
     return {str(f) for f in files} | {REPORT}
+
+
+def foreign_files(outdir: Path) -> list[str]:
+    """Names in outdir that its previous report does not list (all of them without one)."""
+    try:
+        entries = sorted(p.name for p in Path(outdir).iterdir())
+    except FileNotFoundError:
+        return []
+    known = _previous_files(Path(outdir)) or set()
+    return [e for e in entries if e not in known]
 
 
 def check_output_dir(outdir: Path, key: str = "[output] dir") -> None:
@@ -87,13 +99,13 @@ def check_output_dir(outdir: Path, key: str = "[output] dir") -> None:
         except OSError as exc:
             raise OutputError(f"{where} cannot be listed ({exc.strerror})") from None
         if entries:
-            known = _previous_files(outdir)
-            foreign = [e for e in entries if known is None or e not in known]
+            foreign = foreign_files(outdir)
             if foreign:
                 shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
                 raise OutputError(f"{where} holds files that are not from a stressgeo run "
-                                  f"({shown}); a run replaces the whole folder, so choose an "
-                                  "empty or new folder")
+                                  f"({shown}); a run replaces the whole folder and never "
+                                  "deletes a file it did not write, so choose an empty or new "
+                                  "folder (or move those files)")
     parent = outdir.parent
     while not parent.exists():
         parent = parent.parent
@@ -124,19 +136,45 @@ class StagedOutput:
         """Where a file written into the staging folder ends up."""
         return self.outdir / Path(path).relative_to(self.path)
 
+    def keep_only(self, written: list[Path]) -> None:
+        """Remove from the staging folder what no reporter returned (a failed reporter's
+        partial file), so the folder holds exactly what the report lists."""
+        keep = {Path(p).resolve() for p in written}
+        for path in sorted(self.path.rglob("*"), key=lambda p: len(p.parts), reverse=True):
+            resolved = path.resolve()
+            if resolved in keep or any(k.is_relative_to(resolved) for k in keep):
+                continue
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
+
     def commit(self) -> None:
-        """Swap the staging folder in for the output folder (the old one is removed)."""
-        old = None
+        """Swap the staging folder in for the output folder (the old one is removed, but
+        a file in it that the previous report does not list is moved into the new one)."""
+        old, moved = None, []
         try:
+            for name in foreign_files(self.outdir) if self.outdir.is_dir() else []:
+                if (self.path / name).exists():
+                    raise OutputError(f"output folder {str(self.outdir)!r}: {name!r} appeared "
+                                      "in it during the run and is not a stressgeo file; it is "
+                                      "left as it is and this run's files are not written")
+                os.rename(self.outdir / name, self.path / name)   # kept, never deleted
+                moved.append(name)
             if self.outdir.is_dir():
                 old = Path(tempfile.mkdtemp(prefix=f".{self.outdir.name}.old-",
                                             dir=self.outdir.parent))
                 os.rename(self.outdir, old / "run")
             os.rename(self.path, self.outdir)
-        except OSError as exc:
+        except (OSError, OutputError) as exc:
             if old is not None and (old / "run").exists() and not self.outdir.exists():
                 os.rename(old / "run", self.outdir)  # put the previous run back
+            for name in moved:   # and the files that were moved out of it
+                if (self.path / name).exists() and self.outdir.is_dir():
+                    os.rename(self.path / name, self.outdir / name)
             self.discard()
+            if isinstance(exc, OutputError):
+                raise
             raise OutputError(f"output folder {str(self.outdir)!r} cannot be replaced "
                               f"({exc.strerror})") from None
         finally:

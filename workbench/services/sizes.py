@@ -99,6 +99,38 @@ def check_packing_size(source, params, file: str) -> None:
                         f"{_gib(need)} of memory, more than the {_gib(have)} available")
 
 
+#: (max_unknowns, case file) of the solve in progress
+_SOLVE_LIMIT: ContextVar[tuple[int, str] | None] = ContextVar("solve_size_limit", default=None)
+
+
+@contextmanager
+def solve_size_limit(max_unknowns: int, file: str) -> Iterator[None]:
+    """Solves a backend makes on its own inside this block (target_error's steps) stay
+    within ``max_unknowns`` ([solver] max_unknowns of the case ``file``)."""
+    token = _SOLVE_LIMIT.set((int(max_unknowns), file))
+    try:
+        yield
+    finally:
+        _SOLVE_LIMIT.reset(token)
+
+
+def check_step_size(unknowns: int, what: str) -> None:
+    """Refuse a backend's next solve (``what``: which one) beyond the run's max_unknowns or
+    the available memory, before it is made; nothing when no run set a limit."""
+    limit = _SOLVE_LIMIT.get()
+    if limit is None:
+        return
+    most, file = limit
+    if unknowns > most:
+        raise SizeError(f"{file}: [solver] {what} would have about {unknowns:.3g} unknowns, "
+                        f"more than max_unknowns = {most:.3g}; ask for less (a larger "
+                        "target_error, a coarser h) or raise max_unknowns")
+    need, have = unknowns * BYTES_PER_UNKNOWN, available_memory()
+    if need > have:
+        raise SizeError(f"{file}: [solver] {what} would need about {_gib(need)} of memory, "
+                        f"more than the {_gib(have)} available")
+
+
 #: (seconds, case file) of the meshing time limit of the run in progress
 _MESH_LIMIT: ContextVar[tuple[float, str] | None] = ContextVar("mesh_time_limit", default=None)
 T = TypeVar("T")

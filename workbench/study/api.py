@@ -7,8 +7,15 @@ import os
 from pathlib import Path
 
 from workbench.study.execute import execute, progress_bar
+from workbench.study.folder import check_sweep_dir, record_summary
 from workbench.study.summary import write_index, write_plots
-from workbench.study.sweep import Sweep, case_record_path, load_sweep, stored_record
+from workbench.study.sweep import (
+    Sweep,
+    bounded_workers,
+    case_record_path,
+    load_sweep,
+    stored_record,
+)
 from workbench.study.table import results_frame, spread_frame, write_table
 
 
@@ -27,8 +34,11 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
     """
     if not isinstance(sweep, Sweep):
         sweep = load_sweep(sweep, out=out, workers=workers)
+    check_sweep_dir(sweep)   # never overwrite a results.csv or index.html it did not write
     scheduler = scheduler or sweep.scheduler
+    bounded_workers(workers, sweep.file, "workers", sweep.oversubscribe)
     workers = workers or sweep.workers or os.cpu_count() or 1
+    workers = min(workers, max(len(sweep.cases), 1))   # never more processes than cases
     retries = sweep.retries if retries is None else retries
 
     records: dict[str, dict] = {}
@@ -62,7 +72,9 @@ def run_sweep(sweep: Sweep | str | Path | dict, *, out: str | Path | None = None
 
 
 def write_summary(sweep: Sweep, df) -> Path:
-    """The table files, the plots and index.html; returns the index's path."""
+    """The table files, the plots and index.html; returns the index's path. The sweep
+    folder's manifest lists them first, so a later sweep knows them as its own."""
+    record_summary(sweep)
     tables = write_table(df, sweep.out_dir)
     spread = spread_frame(sweep, df)
     if spread is not None:

@@ -18,6 +18,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 import os
 import re
 import tomllib
@@ -44,6 +45,8 @@ class SweepSettings(Section):
     mode: Literal["product", "zip"] = "product"
     scheduler: str | None = None
     workers: int | None = Field(None, ge=1)
+    #: allow more workers than cores (up to OVERSUBSCRIBE × the cores)
+    oversubscribe: bool = False
     retries: int = Field(2, ge=0)
     columns: dict[str, str] | list[str] = Field(default_factory=dict)
     #: an axis (the packing seed, say) to average over: spread.csv holds the mean and
@@ -52,6 +55,30 @@ class SweepSettings(Section):
 
 
 SETTINGS = set(SweepSettings.model_fields)
+#: cases one sweep may have: each is validated before any runs, and each writes a folder
+MAX_CASES = 10_000
+#: with oversubscribe = true, workers may be at most this many times the cores
+OVERSUBSCRIBE = 8
+
+
+def bounded_workers(workers: int | None, src: str, key: str = "sweep.workers",
+                    oversubscribe: bool = False) -> int | None:
+    """workers, refused beyond the machine's cores (or OVERSUBSCRIBE × the cores when
+    oversubscribe is set): a process per worker is started, so a typo could start a million."""
+    if workers is None:
+        return None
+    cores = os.cpu_count() or 1
+    limit = cores * (OVERSUBSCRIBE if oversubscribe else 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise CaseError(f"workers = {workers!r}: expected a whole number of at least 1",
+                        file=src, key=key)
+    if workers > limit:
+        how = (f"at most {limit} ({OVERSUBSCRIBE} x the {cores} cores) with oversubscribe"
+               if oversubscribe else f"at most the {cores} cores of this machine, or set "
+               f"[sweep] oversubscribe = true for up to {OVERSUBSCRIBE * cores}")
+        raise CaseError(f"workers = {workers} starts a process each; use {how}", file=src,
+                        key=key)
+    return workers
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -80,6 +107,7 @@ class Sweep:
     cases: list[CaseJob]
     scheduler: str | None = None
     workers: int | None = None
+    oversubscribe: bool = False
     retries: int = 2
     columns: dict[str, str] = field(default_factory=dict)
     spread: str | None = None
@@ -92,10 +120,12 @@ def _axis_error(src: str, key: str, message: str) -> CaseError:
 
 
 def _read_toml(path: Path, src: str) -> dict:
+    """A sweep or base case file's TOML (read as a case file is: a folder, a device, a
+    binary or non-UTF-8 file each named)."""
+    from workbench.case.reading import read_case_text
+
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CaseError("no such file", file=src) from None
+        return tomllib.loads(read_case_text(path, src))
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"not valid TOML: {exc}", file=src) from None
 
@@ -172,6 +202,12 @@ def _digest(text: str) -> str:
 
 def _expand(axes: dict[str, list], mode: str, src: str) -> list[dict[str, Any]]:
     names = list(axes)
+    count = max(map(len, axes.values())) if mode == "zip" else \
+        math.prod(len(v) for v in axes.values())
+    if count > MAX_CASES:   # counted before any is made
+        raise CaseError(f"the axes make {count:,} cases, more than the {MAX_CASES:,} a sweep "
+                        f"may have ({' x '.join(str(len(v)) for v in axes.values())}); split "
+                        "the sweep or use fewer values", file=src, key="sweep")
     if mode == "zip":
         lengths = {k: len(v) for k, v in axes.items()}
         if len(set(lengths.values())) > 1:
@@ -213,6 +249,8 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
         raise CaseError(render(exc, SweepSettings, ("sweep",))[0], file=src) from None
     axes = {k: v for k, v in spec.items() if k not in SETTINGS}
     mode = settings.mode
+    bounded_workers(settings.workers, src, oversubscribe=settings.oversubscribe)
+    bounded_workers(workers, src, "--workers", settings.oversubscribe)
 
     base_raw, case_dir = {}, here
     if settings.base is not None:
@@ -275,8 +313,12 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
                              input_hash(_without_output_dir(craw), case_dir)))
     sweep = Sweep(name=name, file=src, out_dir=out_dir, mode=mode, axes=axes, cases=cases,
                   scheduler=settings.scheduler, workers=settings.workers,
+                  oversubscribe=settings.oversubscribe,
                   retries=settings.retries, columns=columns, spread=settings.spread)
     if validate:
+        from workbench.study.folder import check_sweep_dir
+
+        check_sweep_dir(sweep)
         validate_cases(sweep, workers or sweep.workers or os.cpu_count() or 1)
     return sweep
 
@@ -295,6 +337,7 @@ def validate_cases(sweep: Sweep, workers: int = 1) -> None:
     most of a small case's time, and would otherwise run serially before the pool starts)."""
     jobs = [(job.raw, f"{sweep.file} case {job.id}", job.base_dir) for job in sweep.cases]
     if workers > 1 and len(jobs) > workers:
+        workers = min(workers, os.cpu_count() or 1)   # validation is CPU work only
         from concurrent.futures import ProcessPoolExecutor
 
         from workbench.study.pool import one_blas_thread, pool_context
