@@ -83,14 +83,13 @@ class GmshScriptReader(DomainReader):
         gmsh.initialize(["-noenv"])
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            try:
-                with checked_copy(path) as copy:
+            with checked_copy(path) as copy:
+                try:
                     gmsh.open(str(copy))
-            except CaseError:
-                raise
-            except Exception as exc:  # gmsh raises a bare Exception with its parser's words
-                raise CaseError(f"gmsh rejects the script {str(path)!r}: "
-                                f"{abbreviate(str(exc), 160)}", key="domain.file") from None
+                except Exception as exc:  # gmsh raises a bare Exception with its parser's words
+                    why = str(exc).replace(f"'{copy}', ", "").replace(str(copy), str(path))
+                    raise CaseError(f"gmsh rejects the script {str(path)!r}: "
+                                    f"{abbreviate(why, 160)}", key="domain.file") from None
             if not gmsh.model.getEntities(1):
                 raise CaseError(f"the gmsh script {str(path)!r} defines no curves (a domain "
                                 "needs closed boundary curves)", key="domain.file")

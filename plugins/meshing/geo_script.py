@@ -110,6 +110,8 @@ def tokens(text: str, path: Path) -> list[_Token]:
     """The script's tokens without spaces and comments; an unknown character is refused."""
     out, line, pos = [], 1, 0
     while pos < len(text):
+        if text.startswith("/*", pos) and text.find("*/", pos + 2) < 0:
+            raise _refuse(path, line, "a /* comment is not closed")
         m = _TOKEN.match(text, pos)
         if m is None:
             if text.startswith("/*", pos):

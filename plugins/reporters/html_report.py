@@ -175,7 +175,7 @@ def write_folder_index(folder: str | Path) -> Path:
         run = path.parent
         try:
             report = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+        except (OSError, ValueError) as exc:   # JSON errors and undecodable bytes
             raise ReportError(f"{path}: not a readable report.json ({exc})") from None
         if not isinstance(report, dict) or "stressgeo" not in report or not all(
                 isinstance(report.get(k) or {}, dict) for k in ("errors", "comparison",

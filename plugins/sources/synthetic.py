@@ -64,7 +64,7 @@ class SyntheticParams(Params):
     lloyd: int = Field(10, ge=0, le=MAX_LLOYD)
     #: friction coefficient recorded in the packing (z = 3 stability needs friction; used by
     #: the Coulomb check of docs/theory.md §8); none by default
-    mu: float | None = None
+    mu: float | None = Field(None, ge=0)
 
 
 def _circumcenters(p: np.ndarray) -> np.ndarray:

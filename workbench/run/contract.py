@@ -31,7 +31,7 @@ def calling(component: str, work: Callable[[], T]) -> T:
                           "an exception instead (the run was stopped there)") from None
 
 
-def _shape(value, shape: tuple, what: str, component: str) -> np.ndarray:
+def _shape(value, shape: tuple, what: str, component: str, finite: bool = True) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -43,7 +43,7 @@ def _shape(value, shape: tuple, what: str, component: str) -> np.ndarray:
         raise PluginError(f"{component} returned {what} of shape {arr.shape}, expected "
                           f"{text}")
     bad = ~np.isfinite(arr)
-    if bad.any():
+    if finite and bad.any():
         k = int(np.argwhere(bad)[0][0])
         raise PluginError(f"{component} returned {what} with a non-finite value "
                           f"({arr.reshape(len(arr), -1)[k][bad.reshape(len(arr), -1)[k]][0]})"
@@ -52,12 +52,19 @@ def _shape(value, shape: tuple, what: str, component: str) -> np.ndarray:
 
 
 def check_fabric_sample(sample, n: int, component: str) -> None:
-    """F (n, 2, 2) symmetric and finite, ∇·F (n, 2) and ΔF (n, 2, 2) finite."""
-    F = _shape(sample.F, (n, 2, 2), "a fabric F", component)
-    _shape(sample.div, (n, 2), "a fabric divergence", component)
-    _shape(sample.lap, (n, 2, 2), "a fabric Laplacian", component)
-    scale = float(np.abs(F).max()) if F.size else 0.0
-    gap = np.abs(F[:, 0, 1] - F[:, 1, 0])
+    """F (n, 2, 2) and symmetric, ∇·F (n, 2), ΔF (n, 2, 2). Their finiteness is the
+    verdict's check (values.check_fabric, after this one): a formula's NaN is the case's."""
+    from workbench.continuum.fabric import FabricSample
+
+    if not isinstance(sample, FabricSample):
+        raise PluginError(f"{component} evaluated its fabric to {type(sample).__name__}, not "
+                          "a FabricSample")
+    F = _shape(sample.F, (n, 2, 2), "a fabric F", component, finite=False)
+    _shape(sample.div, (n, 2), "a fabric divergence", component, finite=False)
+    _shape(sample.lap, (n, 2, 2), "a fabric Laplacian", component, finite=False)
+    with np.errstate(invalid="ignore"):
+        scale = float(np.nanmax(np.abs(F))) if np.isfinite(F).any() else 0.0
+        gap = np.nan_to_num(np.abs(F[:, 0, 1] - F[:, 1, 0]))
     if scale > 0 and gap.max() > SYMMETRY_TOLERANCE * scale:
         k = int(np.argmax(gap))
         raise PluginError(f"{component} returned an asymmetric fabric: F_xy = "

@@ -306,7 +306,8 @@ class Runner:
             written.append(atomic_write_text(staged.path / "report.json", json.dumps(
                 {"stressgeo": __version__, "case": {"name": self.case.name,
                                                     "file": self.case.file},
-                 "status": "failed", **failure_fields(result.error, result.failed_stage)},
+                 "status": "failed", "files": ["report.json"],
+                 **failure_fields(result.error, result.failed_stage)},
                 indent=2) + "\n"))
         staged.keep_only(written)   # a failed reporter's partial file is not kept
         try:

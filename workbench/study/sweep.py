@@ -69,14 +69,15 @@ def bounded_workers(workers: int | None, src: str, key: str = "sweep.workers",
         return None
     cores = os.cpu_count() or 1
     limit = cores * (OVERSUBSCRIBE if oversubscribe else 1)
+    label, key = (key.rsplit(".", 1)[-1], key) if "." in key else (key, None)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise CaseError(f"workers = {workers!r}: expected a whole number of at least 1",
+        raise CaseError(f"{label} = {workers!r}: expected a whole number of at least 1",
                         file=src, key=key)
     if workers > limit:
         how = (f"at most {limit} ({OVERSUBSCRIBE} x the {cores} cores) with oversubscribe"
                if oversubscribe else f"at most the {cores} cores of this machine, or set "
                f"[sweep] oversubscribe = true for up to {OVERSUBSCRIBE * cores}")
-        raise CaseError(f"workers = {workers} starts a process each; use {how}", file=src,
+        raise CaseError(f"{label} = {workers} starts a process each; use {how}", file=src,
                         key=key)
     return workers
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")

@@ -1,0 +1,635 @@
+"""The hostile corpus: inputs a new user (or a case received from elsewhere) may hand to
+stressgeo, each with the outcome it must have: the exit status and a fragment of the one
+error line (or of the output for accepted inputs).
+
+Families: case-file keys and types, numbers, formulas, geometry, gmsh scripts, mesh files,
+packing files and synthetic packings, output folders, environment budgets, sweep files,
+misbehaving plugins, the command line and `stressgeo report`. Every entry is plain data
+(files to write, the command, the outcome); a plugin's misbehaviour is a named patch that
+the test applies (tests/hostile/test_corpus.py).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Entry:
+    name: str
+    files: dict[str, str | bytes | None]   # None: a folder
+    argv: list[str]
+    code: int
+    fragment: str
+    env: dict[str, str] = field(default_factory=dict)
+    patch: str | None = None           # a misbehaving plugin (test_corpus.PATCHES)
+    keeps: tuple[str, ...] = ()        # files that must still exist afterwards
+    needs: tuple[str, ...] = ()        # optional packages
+    one_line: bool = True              # argparse's usage errors take two lines
+
+
+RECT = 'shape = "rectangle"\nbounds = [0.0, 0.0, 1.0, 1.0]'
+UNIFORM = '[loading]\nkind = "uniform"\nstress = { xx = 1.0, yy = 2.0, xy = 0.0 }'
+
+
+def case(domain: str = RECT, fabric: str = 'Fxx = "1.0"\nFyy = "1.0"',
+         loading: str = UNIFORM, solver: str = 'backend = "fd"\nh = 0.25', extra: str = "",
+         estimator: str = "expression") -> str:
+    return (f'[case]\nname = "hostile"\n[domain]\n{domain}\n[fabric]\n'
+            f'estimator = "{estimator}"\n{fabric}\n{loading}\n[solver]\n{solver}\n'
+            f'[output]\ndir = "out"\nformats = ["json"]\n{extra}')
+
+
+def check(name, text, code, fragment, **kw) -> Entry:
+    files = {"case.toml": text, **kw.pop("files", {})}
+    return Entry(name, files, ["check", "case.toml"], code, fragment, **kw)
+
+
+# -- case-file keys: typos (did you mean), unknown keys, types, ranges -----------------------
+
+def _typos(word: str) -> list[str]:
+    out = {word[:-1], word[1:] if len(word) > 4 else word + "s", word[0] + word[2:],
+           word[:2] + word[3:] + word[2] if len(word) > 3 else word + "x"}
+    return sorted(t for t in out if t != word and t)
+
+
+SECTION_KEYS = {
+    "domain": ("bounds", "vertices", "center", "radius", "inner", "outer", "region", "shrink"),
+    "verdict": ("area_threshold", "coarse_graining_scale", "grid_points",
+                "definite_tolerance", "maps"),
+    "case": ("description",),
+}
+
+
+def key_entries() -> list[Entry]:
+    out = []
+    for section, keys in SECTION_KEYS.items():
+        for key in keys:
+            for typo in _typos(key)[:2]:
+                text = case(extra=f"[{section}]\n{typo} = 1.0\n") if section == "verdict" \
+                    else case(domain=RECT + f"\n{typo} = 1.0")
+                if section == "case":
+                    text = case().replace('[case]\nname = "hostile"',
+                                        f'[case]\nname = "hostile"\n{typo} = "x"')
+                out.append(check(f"typo [{section}] {typo}", text, 2,
+                                 f"did you mean {key!r}?"))
+    # typos of a plugin section's required key: named with the missing key
+    for section, key, value in (("solver", "backend", "fd"), ("fabric", "estimator",
+                                                              "expression")):
+        for typo in _typos(key):
+            text = case().replace(f'{key} = "{value}"', f'{typo} = "{value}"')
+            out.append(check(f"required {section}.{typo}", text, 2,
+                             f"the table has {typo!r}, not a key it knows (did you mean "
+                             f"{key!r}?)"))
+    # typos of plugin keys: the plugin's own Params
+    for typo in ("hh", "residual_tl", "residualtol"):
+        out.append(check(f"fd key {typo}", case(solver=f'backend = "fd"\nh = 0.25\n{typo} = 1'),
+                         2, "unknown key"))
+    for typo in ("Fxxx", "Fyx", "fxx"):
+        out.append(check(f"fabric key {typo}", case(fabric=f'Fxx = "1"\nFyy = "1"\n{typo} = 1'),
+                         2, "unknown key"))
+    out += [
+        check("unknown section", case(extra="[solverr]\nx = 1\n"), 2, "solverr"),
+        check("missing domain", case().replace(RECT, "").replace("[domain]\n", ""), 2,
+              "[domain]: missing required key"),
+        check("missing fabric", case().replace('[fabric]\nestimator = "expression"\n'
+                                               'Fxx = "1.0"\nFyy = "1.0"\n', ""), 2,
+              "[fabric]: missing required key"),
+        check("unknown estimator", case(estimator="expresion"), 2,
+              "unknown fabric estimator 'expresion'"),
+        check("unknown backend", case(solver='backend = "fdd"\nh = 0.25'), 2,
+              "unknown backend 'fdd'"),
+        check("unknown format", case().replace('formats = ["json"]', 'formats = ["jsn"]'), 2,
+              "unknown output format 'jsn'"),
+        check("bad shape", case(domain='shape = "square"'), 2, "[domain] shape"),
+        check("shape needs keys", case(domain='shape = "disk"\ncenter = [0.0, 0.0]'), 2,
+              "needs key(s) radius"),
+        check("key not for shape", case(domain=RECT + "\nradius = 1.0"), 2,
+              "do not apply"),
+        check("case name escapes", case().replace('name = "hostile"', 'name = "../x"'), 2,
+              "is not a plain name"),
+        check("case name empty", case().replace('name = "hostile"', 'name = ""'), 2,
+              "is not a plain name"),
+        check("loading kind", case(loading='[loading]\nkind = "magic"'), 2, "[loading] kind"),
+        check("psi without exact", case(loading='[loading]\nkind = "uniform"\npsi = "x"\n'
+                                        'stress = { xx = 1.0, yy = 2.0, xy = 0.0 }'), 2,
+              'psi applies only to kind = "exact"'),
+        check("uniform without stress", case(loading='[loading]\nkind = "uniform"'), 2,
+              'kind = "uniform" needs stress'),
+        check("stress missing xy", case(loading='[loading]\nkind = "uniform"\n'
+                                        'stress = { xx = 1.0, yy = 2.0 }'), 2,
+              "[loading.stress] xy: missing required key"),
+        check("solver without loading", case(loading=""), 2,
+              "a [solver] section needs a [loading] section"),
+        check("probe with loading", case(extra="[probe]\nwidth = 0.1\n"), 2,
+              "[probe] makes its own loads"),
+        check("discrete without packing", case(extra="[discrete]\n"), 2,
+              "[discrete] needs a [packing] section"),
+        check("output options unknown format", case(extra="[output.png]\ndpi = 10\n"), 2,
+              "options for 'png', which is not in output.formats"),
+        check("toml syntax", "[case\nname = 1\n", 2, "not valid TOML"),
+        check("toml duplicate key", case() + "[case]\nname = \"again\"\n", 2, "not valid TOML"),
+    ]
+    return out
+
+
+TYPED = [  # (section text to add or replace, fragment)
+    ("[verdict]\ngrid_points = \"80\"", "[verdict] grid_points: Input should be a valid integer"),
+    ("[verdict]\ngrid_points = 80.5", "[verdict] grid_points"),
+    ("[verdict]\ngrid_points = 1", "greater than or equal to 8"),
+    ("[verdict]\ngrid_points = 1000000000", "less than or equal to 2000"),
+    ("[verdict]\narea_threshold = 2.0", "[verdict] area_threshold"),
+    ("[verdict]\narea_threshold = 0.0", "[verdict] area_threshold"),
+    ("[verdict]\ndefinite_tolerance = 0.0", "[verdict] definite_tolerance"),
+    ("[verdict]\ndefinite_tolerance = nan", "[verdict] definite_tolerance"),
+    ("[verdict]\nmaps = \"yes\"", "[verdict] maps: Input should be a valid boolean"),
+    ("[verdict]\ncoarse_graining_scale = -1.0", "[verdict] coarse_graining_scale"),
+    ("[verdict.saint_venant]\nperiods = 1", "[verdict.saint_venant] periods"),
+    ("[verdict.saint_venant]\nperiods = 5000", "[verdict.saint_venant] periods"),
+    ("[verdict.saint_venant]\npressure = -1.0", "[verdict.saint_venant] pressure"),
+    ("[verdict.saint_venant]\nside = \"middle\"", "[verdict.saint_venant] side"),
+    ("[verdict.point_load]\nwidth = 0.0", "[verdict.point_load] width"),
+    ("[verdict.point_load]\nwidth = 0.1\nprofile_points = 10", "profile_points"),
+    ("[verdict.point_load]\nwidth = 0.1\nprofile_points = 100000000", "profile_points"),
+    ("[verdict.point_load]\nwidth = 0.1\nposition = 1.5", "[verdict.point_load] position"),
+    ("[verdict.point_load]\nwidth = 5.0", "does not fit on the top side"),
+    ("[verdict.point_load]\nwidth = 0.1\ndepths = [2.0]", "depths must lie strictly"),
+    ("[verdict.point_load]\nwidth = 0.1\non = [\"grains\"]", "on = 'grains' needs a [packing]"),
+]
+
+
+def typed_entries() -> list[Entry]:
+    out = [check(f"typed {k}", case(extra=text + "\n"), 2, frag) for k, (text, frag)
+           in enumerate(TYPED)]
+    solver = [("h = \"0.25\"", "[solver] h"), ("h = 0.0", "[solver] h"),
+              ("h = -1.0", "[solver] h"), ("h = inf", "[solver] h: Input should be a finite"),
+              ("h = nan", "[solver] h: Input should be a finite"),
+              ("h = 2.0", "is coarser than the domain"),
+              ("h = 1e-5", "more than max_unknowns"),
+              ("h = 0.25\nmax_unknowns = 0", "[solver] max_unknowns"),
+              ("h = 0.25\nmax_unknowns = 1.5", "[solver] max_unknowns"),
+              ("h = 0.05\nmax_unknowns = 10", "more than max_unknowns = 10"),
+              ("h = 0.25\nmesh_time_limit = 0.0", "[solver] mesh_time_limit"),
+              ("h = 0.25\nmesh_time_limit = -5.0", "[solver] mesh_time_limit"),
+              ("h = 0.25\nresidual_tol = 0.0", "residual_tol"),
+              ("h = true", "[solver] h"), ("h = [0.25]", "[solver] h")]
+    out += [check(f"solver {t}", case(solver=f'backend = "fd"\n{t}'), 2, f) for t, f in solver]
+    numbers = [("bounds = [0.0, 0.0, nan, 1.0]", "[domain] bounds[2]: Input should be a finite"),
+               ("bounds = [0.0, 0.0, inf, 1.0]", "[domain] bounds[2]: Input should be a finite"),
+               ("bounds = [0.0, 0.0, 1.0]", "[domain] bounds"),
+               ("bounds = [1.0, 0.0, 0.0, 1.0]", "with xmax > xmin"),
+               ("bounds = [0.0, 0.0, 1.0, 1e-200]", "not a usable finite size"),
+               ("bounds = [0.0, 0.0, 1e300, 1e300]", "more than max_unknowns"),
+               ('bounds = ["0", 0.0, 1.0, 1.0]', "[domain] bounds[0]"),
+               ("bounds = 1.0", "[domain] bounds")]
+    out += [check(f"numbers {t}", case(domain=f'shape = "rectangle"\n{t}'), 2, f)
+            for t, f in numbers]
+    stress = [("{ xx = inf, yy = 2.0, xy = 0.0 }", "[loading.stress] xx: Input should be a finite"),
+              ("{ xx = nan, yy = 2.0, xy = 0.0 }", "[loading.stress] xx"),
+              ("{ xx = \"1\", yy = 2.0, xy = 0.0 }", "[loading.stress] xx"),
+              ("{ xx = 1.0, yy = 2.0, xy = 0.0, zz = 1.0 }", "[loading.stress] zz: unknown key"),
+              ("{ xx = 1.0, yy = 2.0, xyy = 0.0 }", "did you mean 'xy'?")]
+    out += [check(f"stress {t}", case(loading=f'[loading]\nkind = "uniform"\nstress = {t}'), 2,
+                  f) for t, f in stress]
+    return out
+
+
+# -- formulas -------------------------------------------------------------------------------
+
+FORMULAS = [
+    ('"__import__(\'os\').system(\'touch PWNED\')"', "[fabric] Fxx"),
+    ('"x.__class__"', "[fabric] Fxx"), ('"(lambda: 1)()"', "[fabric] Fxx"),
+    ('"[1, 2]"', "[fabric] Fxx"), ('"1 if x else 2"', "[fabric] Fxx"),
+    ('"open(\'/etc/passwd\')"', "[fabric] Fxx"), ('"exec(\'1\')"', "[fabric] Fxx"),
+    ('"eval(\'1\')"', "[fabric] Fxx"), ('"getattr(x, \'y\')"', "[fabric] Fxx"),
+    ('"x @ y"', "[fabric] Fxx"), ('"foo(x)"', "[fabric] Fxx"), ('"z + 1"', "[fabric] Fxx"),
+    ('"theta"', "[fabric] Fxx"), ('"x +"', "syntax error"), ('""', "[fabric] Fxx"),
+    ('"   "', "[fabric] Fxx"), ('"9**9**9**9"', "is too large"), ('"x**(10**10)"', "exponent"),
+    ('"1' + "0" * 400 + '"', "a number is too large"), ('"0/0"', "not finite"),
+    ("nan", "expected a finite number"), ("inf", "expected a finite number"),
+    ("true", "[fabric] Fxx"), ("[1.0]", "[fabric] Fxx"), ("{ a = 1 }", "[fabric] Fxx"),
+    ('"sqrt(x - 2)"', "is NaN at (x, y) = ("), ('"log(x)"', "is infinite (-inf)"),
+    ('"1/(x - 0.5)**2"', "is infinite (inf) at (x, y) = (0.5, "),
+    ('"(-8)**(1/3)"', "is complex ("), ('"sqrt(x)"', "twice differentiable"),
+    ('"exp(1000*x)"', "[fabric] Fxx"), ('"1e200*x"', "[fabric] Fxx"),
+    ('"' + "sin(" * 12 + "x" + ")" * 12 + '"', "more than 8 nested function calls"),
+    ('"' + "(" * 150 + "x" + ")" * 150 + '"', "[solver] refused"),   # just x
+    ('"' + "-" * 150 + "x" + '"', "nested more than MAX_DEPTH = 100"),
+    ('"' + "+".join(["x"] * 16001) + '"', "longer than MAX_LENGTH = 32,000 characters"),
+    ('"' + "-x" * 12000 + '"', "[fabric] Fxx"),
+    ('"x\\u0000"', "[fabric] Fxx"), ('"1_000"', None), ('"0x10"', None),   # Python's numbers
+    ('"1j"', "[fabric] Fxx"), ('"x; import os"', "[fabric] Fxx"),
+    ('"x if True else y"', "[fabric] Fxx"), ('"x == y"', "[fabric] Fxx"),
+    ('"-1.0"', "not positive definite"),
+]
+
+
+def formula_entries() -> list[Entry]:
+    out = []
+    for k, (fxx, frag) in enumerate(FORMULAS):
+        code = 2
+        code, frag = (0, "ok (case 'hostile')") if frag is None else (2, frag)
+        out.append(check(f"formula {k} {fxx[:30]}", case(fabric=f"Fxx = {fxx}\nFyy = \"1.0\""),
+                         code, frag))
+    # long but real: a manufactured source of ~20 kB is accepted
+    big = " + ".join(f"{(k % 7) + 1}*x**{k % 5}*y**{k % 3}*cos({k % 4}*x)" for k in range(700))
+    out.append(check("formula 20 kB accepted", case(
+        fabric=f'Fxx = "2 + 1e-9*({big})"\nFyy = "2.0"'), 0, "ok (case 'hostile')"))
+    loads = [
+        ('[loading]\nkind = "exact"\npsi = "sqrt(x - 3)"', "[loading] psi"),
+        ('[loading]\nkind = "exact"\npsi = "x**2"\nrhs = "log(x - 0.5)"', "[loading] rhs"),
+        ('[loading]\nkind = "exact"\npsi = "x**1.5"', "psi_xx"),
+        ('[loading]\nkind = "exact"', 'kind = "exact" needs key psi'),
+        ('[loading]\nkind = "traction"\n[loading.top]\nty = "1/(x - 0.3)"\n[loading.bottom]\n'
+         'ty = "-1/(x - 0.3)"', "cannot be integrated along part 'top'"),
+        ('[loading]\nkind = "traction"\n[loading.top]\nty = 1.0', "net force"),
+        ('[loading]\nkind = "traction"\n[loading.middle]\nty = 1.0',
+         "unknown boundary part 'middle'"),
+        ('[loading]\nkind = "traction"\n[loading.top]\nty = "theta"\n[loading.bottom]\n'
+         'ty = "-theta"', "theta (the polar angle) applies only to curved"),
+        ('[loading]\nkind = "traction"\ntop = 1.0', "expected a table with tx and ty"),
+        ('[loading]\nkind = "traction"\n[loading.top]\ntz = 1.0', "[loading.top] tz"),
+        ('[loading]\nkind = "packing"', '[loading] kind = "packing" needs a [packing]'),
+    ]
+    out += [check(f"load {k}", case(loading=text), 2, frag) for k, (text, frag)
+            in enumerate(loads)]
+    return out
+
+
+# -- geometry -------------------------------------------------------------------------------
+
+def _poly(v) -> str:
+    return 'shape = "polygon"\nvertices = [' + ", ".join(f"[{a!r}, {b!r}]" for a, b in v) + "]"
+
+
+def geometry_entries() -> list[Entry]:
+    t = np.linspace(0, 2 * np.pi, 10_000, endpoint=False)
+    circle = [(round(float(np.cos(a)), 12), round(float(np.sin(a)), 12)) for a in t]
+    polys = [
+        ([(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)], 2, "crosses edge 2"),
+        ([(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (0.0, 1.0)], 2, "repeats vertex 1"),
+        ([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], 2, "zero area"),
+        ([(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (0.0, 1.0)], 2, "collinear"),
+        ([(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)], 2, "counter-clockwise"),
+        ([(0.0, 0.0), (1.0, 0.0)], 2, "at least 3 vertices"),
+        ([(0.0, 0.0), (1.0, 0.0), (float("nan"), 1.0)], 2, "finite"),
+        (circle, 0, "ok (case 'hostile')"),
+        (circle[:5000] + circle[5000:][::-1], 2, "[domain]"),
+    ]
+    out = []
+    for k, (v, code, frag) in enumerate(polys):
+        text = _poly(v).replace("nan", "nan")
+        out.append(check(f"polygon {k} ({len(v)} vertices)", case(
+            domain=text, solver='backend = "mfem"\nh = 0.25'), code, frag,
+            needs=("mfem", "gmsh")))
+    shapes = [('shape = "disk"\ncenter = [0.0, 0.0]\nradius = 0.0', "[domain] radius"),
+              ('shape = "disk"\ncenter = [0.0, 0.0]\nradius = -1.0', "[domain] radius"),
+              ('shape = "disk"\ncenter = [0.0]\nradius = 1.0', "[domain] center"),
+              ('shape = "annulus"\ncenter = [0.0, 0.0]\ninner = 2.0\nouter = 1.0',
+               "must be smaller than outer"),
+              ('shape = "file"\nfile = "nope.msh"', "does not exist"),
+              ('shape = "file"\nfile = "x.xyz"', "no installed domain reader takes .xyz"),
+              ('shape = "file"\nfile = "/dev/null"', "not a regular file"),
+              ('shape = "packing"', 'shape = "packing" needs a [packing] section')]
+    files = {"x.xyz": "1 2 3\n"}
+    mfem = 'backend = "mfem"\nh = 0.25'
+    out += [check(f"shape {k}", case(domain=t_, solver=mfem), 2, f, files=files,
+                  needs=("mfem", "gmsh")) for k, (t_, f) in enumerate(shapes)]
+    return out
+
+
+GEO = ("Point(1) = {0,0,0};\nPoint(2) = {1,0,0};\nPoint(3) = {1,1,0};\n"
+       "Line(1) = {1,2};\nLine(2) = {2,3};\nLine(3) = {3,1};\n")
+
+GEO_BAD = [
+    ('SystemCall "touch PWNED";\n', "SystemCall runs a shell command"),
+    ('NonBlockingSystemCall "touch PWNED";\n', "runs a shell command"),
+    ('OnelabRun("x", "touch PWNED");\n', "OnelabRun runs a program"),
+    ('Include "other.geo";\n', "Include reads another file"),
+    ('Merge "other.msh";\n', "Merge reads another file"),
+    ('ShapeFromFile("a.step");\n', "reads another file"),
+    ('Save "PWNED.msh";\n', "Save writes a file"),
+    ('Print "PWNED.png";\n', "Print writes a file"),
+    ('Printf("x") > "PWNED";\n', "Printf > writes a file"),
+    ('Printf("x") >> "PWNED";\n', "Printf > writes a file"),
+    ('CreateDir "PWNED";\n', "creates a folder"),
+    ("While (1)\nEndWhile\n", "While is a loop without a bound"),
+    ("Macro M\nCall M;\nReturn\n", "Macro defines a macro"),
+    ("Function M\nReturn\n", "defines a macro"),
+    ("Call M;\n", "Call calls a macro"),
+    ("Exit;\n", "Exit stops gmsh"), ("Abort;\n", "Abort stops gmsh"),
+    ("Sleep 100;\n", "Sleep waits"),
+    ("Plugin(Crack).Run;\n", "Plugin runs a gmsh plugin"),
+    ("Mesh 2;\n", "meshes inside the script"),
+    ("RefineMesh;\n", "meshes inside the script"),
+    ("OptimizeMesh;\n", "meshes inside the script"),
+    ('SetNumber("a", 1);\n', "sets a ONELAB parameter"),
+    ("General.Terminal = 1;\n", "General sets gmsh's general options"),
+    ('Solver.Executable0 = "sh";\n', "Solver sets up an external solver"),
+    ("View[0].Visible = 1;\n", "View works on post-processing views"),
+    ("Draw;\n", "Draw works on the graphical interface"),
+    ("For i In {1:1e12}\nEndFor\n", "the For loop runs 1e+12 times"),
+    ("For (1:100000)\nEndFor\n", "more than 10,000"),
+    ("For i In {1:200}\nFor j In {1:200}\nEndFor\nEndFor\n", "more than 10,000 iterations"),
+    ("For i In {1:n}\nEndFor\n", "is not known before the script runs"),
+    ("For i In {1:10:0}\nEndFor\n", "For loop runs inf times"),
+    ("x = {1:1e9};\n", "has 1e+09 values"),
+    ("For i In {1:3}\n", "a For block is not closed"),
+    ("EndFor\n", "EndFor without For"), ("EndIf\n", "EndIf without If"),
+    ("If (1)\n", "a If block is not closed"),
+    ("Point(9) = {0,0,0}\n", "gmsh rejects the script"),
+    ("Point(9) = {0,0,0;\n", "is not closed"),
+    ("/* open comment\n", "comment is not closed"),
+    ('x = "open string;\n', "string is not closed"),
+    ("x = 1 $ 2;\n", "unexpected character '$'"),
+    ("hello world;\n", "is not a geometry statement"),
+    ("1 + 2;\n", "is not a geometry statement"),
+    ('a = {1, SystemCall};\n', "SystemCall runs a shell command"),
+    ("Point(1) = {0, 0, 0, GetValue(\"x\", 1)};\n", "[domain] file"),
+]
+
+
+def geo_entries() -> list[Entry]:
+    out = []
+    solver = 'backend = "mfem"\nh = 0.25\nmesh_time_limit = 20.0'
+    dom = 'shape = "file"\nfile = "d.geo"'
+    for k, (pre, frag) in enumerate(GEO_BAD):
+        code = 2
+        out.append(check(f"geo {k} {pre.splitlines()[0][:24]}",
+                         case(domain=dom, solver=solver), code, frag,
+                         files={"d.geo": pre + GEO}, needs=("gmsh", "mfem")))
+    good = [("lc = 0.1;\n" + GEO.replace("0}", "0, lc}"), "ok"),
+            ("n = 3;\nFor i In {1:n}\n  x~{i} = i;\nEndFor\n" + GEO, "ok"),
+            ("lc = 1e-9;\n" + GEO.replace("0}", "0, lc}"), "ok"),   # clamped sizes
+            ('// SystemCall in a comment is harmless\n' + GEO, "ok"),
+            ("Mesh.MeshSizeMax = 0.1;\nGeometry.Tolerance = 1e-8;\n" + GEO, "ok"),
+            ("If (1 > 0)\n  a = 1;\nElse\n  a = 2;\nEndIf\n" + GEO, "ok")]
+    for k, (text, frag) in enumerate(good):
+        out.append(check(f"geo accepted {k}", case(domain=dom, solver=solver), 0, frag,
+                         files={"d.geo": text}, needs=("gmsh", "mfem")))
+    other = [("empty.geo", "// nothing\n", "defines no curves"),
+             ("open.geo", GEO.replace("Line(3) = {3,1};\n", ""), "not a set of closed curves"),
+             ("bin.geo", b"\x00\x01\x02" * 100, "is a binary file"),
+             ("latin.geo", "// caf\xe9\n".encode("latin-1") + GEO.encode(), "is not UTF-8"),
+             ("bad.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2,};\n", "gmsh rejects the script"),
+             ("junk.msh", "hello\nworld\n", "meshio cannot read the domain file"),
+             ("empty.msh", "", "meshio cannot read the domain file"),
+             ("bin.msh", bytes(range(256)) * 8, "meshio cannot read the domain file"),
+             ("folder.msh", None, "is a folder, expected a mesh file")]
+    for name, content, frag in other:
+        out.append(check(f"domain file {name}", case(
+            domain=f'shape = "file"\nfile = "{name}"', solver=solver), 2, frag,
+            files={name: content}, needs=("gmsh", "mfem")))
+    return out
+
+
+# -- packings -------------------------------------------------------------------------------
+
+ATOMS = ("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp ff pp\n0 4\n0 4\n"
+         "-0.5 0.5\nITEM: ATOMS id type x y z radius\n{rows}")
+PACKED = ('[packing]\nsource = "{source}"\n{keys}\n[fabric]\nestimator = "loop"\nM = 10.0\n'
+          '[domain]\nshape = "packing"\n[output]\ndir = "out"\n')
+
+
+def packing_entries() -> list[Entry]:
+    out = []
+    files = [
+        (ATOMS.format(n=2, rows="1e30 1 1 1 0 0.5\n2 1 2 1 0 0.5\n"), "below 2^53"),
+        (ATOMS.format(n=2, rows="1 1 1 1 0 0.5\n1 1 2 1 0 0.5\n"), "atom id 1 appears twice"),
+        (ATOMS.format(n=2, rows="1 1 1 1 0 0.5\n2 1 abc 1 0 0.5\n"), "'abc'"),
+        (ATOMS.format(n=0, rows=""), "has atoms"),
+        (ATOMS.format(n=3, rows="1 1 1 1 0 0.5\n2 1 2 1 0 0.5\n"), "pack.atoms"),
+        ("", "empty file"), (b"\x00" * 64, "pack.atoms"),
+        (ATOMS.format(n=2, rows="1 1 1 1 0 -0.5\n2 1 2 1 0 0.5\n"), "pack.atoms"),
+        (ATOMS.format(n=2, rows="1 1 1 1 0 nan\n2 1 2 1 0 0.5\n"), "pack.atoms"),
+        (None, "is a folder, expected a packing file"),
+    ]
+    for k, (content, frag) in enumerate(files):
+        out.append(check(f"atoms {k}", PACKED.format(source="lammps-dump",
+                                                     keys='atoms = "pack.atoms"'), 2, frag,
+                         files={"pack.atoms": content}))
+    out.append(check("atoms missing", PACKED.format(source="lammps-dump",
+                                                    keys='atoms = "nope.atoms"'),
+                     2, "no such file"))
+    out.append(check("atoms device", PACKED.format(source="lammps-dump",
+                                                   keys='atoms = "/dev/null"'),
+                     2, "not a regular file"))
+    out.append(check("type_radius as documented", PACKED.format(
+        source="lammps-dump", keys='atoms = "pack.atoms"\ntype_radius = {1 = 0.5}'),
+        0, "ok (case 'case')", files={"pack.atoms": ATOMS.replace(" radius", "").format(
+            n=2, rows="1 1 1 1 0\n2 1 2 1 0\n")}))
+    synth = [("loop_size = 0.0", "[packing] loop_size"),
+             ("loop_size = -1.0", "[packing] loop_size"), ("seed = -1", "[packing] seed"),
+             ("lloyd = 100000000", "less than or equal to 200"), ("lloyd = -1", "lloyd"),
+             ("stretch = 0.0", "[packing] stretch"), ("stripes_period = 0.0", "stripes_period"),
+             ("size = [100000.0, 100000.0]", "more than the 5e+06"),
+             ("size = 100000000000", "more than the 5e+06"),
+             ("size = [10.0, nan]", "[packing.size]"), ("seed = 1.5", "[packing] seed"),
+             ("sizee = 10", "did you mean 'size'?"), ("mu = -1.0", "mu")]
+    for t_, frag in synth:
+        out.append(check(f"synthetic {t_}", PACKED.format(source="synthetic",
+                                                          keys=f"size = [20.0, 20.0]\n{t_}"
+                                                          if not t_.startswith("size")
+                                                          else t_), 2, frag))
+    out.append(check("unknown source", PACKED.format(source="lammps-dumpp", keys=""), 2,
+                     "unknown packing source 'lammps-dumpp'"))
+    out.append(check("source typo", PACKED.format(source="synthetic", keys="").replace(
+        'source = "synthetic"', 'sourse = "synthetic"'), 2, "did you mean 'source'?"))
+    return out
+
+
+# -- outputs, environment -------------------------------------------------------------------
+
+def output_entries() -> list[Entry]:
+    text = case()
+    old = json.dumps({"stressgeo": "0.1", "status": "ok"})
+    return [
+        Entry("out is a file", {"case.toml": text, "out": "x"}, ["run", "case.toml"], 2,
+              "is a file, not a folder", keeps=("out",)),
+        Entry("out has a foreign file", {"case.toml": text, "out/notes.txt": "mine"},
+              ["run", "case.toml"], 2, "holds files that are not from a stressgeo run "
+              "(notes.txt)", keeps=("out/notes.txt",)),
+        Entry("old report without files", {"case.toml": text, "out/report.json": old,
+                                           "out/my-notes.txt": "mine"},
+              ["run", "case.toml"], 2, "(my-notes.txt)",
+              keeps=("out/my-notes.txt", "out/report.json")),
+        Entry("report.json is a folder", {"case.toml": text, "out/report.json": None},
+              ["run", "case.toml"], 2, "report.json in it is not a file"),
+        Entry("foreign report.json", {"case.toml": text, "out/report.json": "[1]"},
+              ["run", "case.toml"], 2, "holds files that are not from a stressgeo run",
+              keeps=("out/report.json",)),
+        Entry("--out /proc", {"case.toml": text}, ["run", "case.toml", "--out",
+                                                   "/proc/stressgeo-out"], 2,
+              "cannot be created or replaced"),
+        Entry("run ok", {"case.toml": text}, ["run", "case.toml"], 0, "verdict elliptic"),
+    ]
+
+
+ENV_VALUES = ["inf", "1e400", "-1", "abc", "nan", "", "1e10"]
+ENV_NAMES = ["STRESSGEO_CACHE_MAX_MB", "STRESSGEO_FACTOR_CACHE_MB", "STRESSGEO_FACTOR_DISK_MB",
+             "STRESSGEO_FACTOR_DISK_SECONDS"]
+
+
+def env_entries() -> list[Entry]:
+    return [check(f"env {n}={v!r}", case(), 2, f"environment variable {n} = {v!r}",
+                  env={n: v}) for n in ENV_NAMES for v in ENV_VALUES]
+
+
+# -- sweeps ---------------------------------------------------------------------------------
+
+def sweep_entries() -> list[Entry]:
+    base = case()
+    def sw(name, text, code, frag, files=None, argv=None, keeps=()):
+        return Entry(f"sweep {name}", {"s.toml": text, "base.toml": base, **(files or {})},
+                     argv or ["sweep", "--check", "s.toml"], code, frag, keeps=keeps)
+
+    ax = '"solver.h" = [0.2, 0.25]'
+    many = ", ".join(str(0.1 + k * 1e-6) for k in range(1000))
+    return [
+        sw("binary", bytes(range(256)), 2, "is a binary file"),
+        sw("folder", None, 2, "is a folder"),
+        sw("empty", "", 2, "is empty"),
+        sw("utf16", "[sweep]\n".encode("utf-16"), 2, "UTF-16 encoded"),
+        sw("not toml", "[sweep\n", 2, "not valid TOML"),
+        sw("no sweep table", base, 2, "needs a [sweep] table"),
+        sw("no axes", '[sweep]\nbase = "base.toml"\n', 2, "no axes"),
+        sw("no base", f"[sweep]\n{ax}\n", 2, "no base case"),
+        sw("base missing", f'[sweep]\nbase = "nope.toml"\n{ax}\n', 2, "no such case file"),
+        sw("base folder", f'[sweep]\nbase = "dir"\n{ax}\n', 2, "is a folder",
+           files={"dir": None}),
+        sw("axis not a list", '[sweep]\nbase = "base.toml"\n"solver.h" = 0.2\n', 2,
+           "expected a non-empty list"),
+        sw("axis empty", '[sweep]\nbase = "base.toml"\n"solver.h" = []\n', 2,
+           "expected a non-empty list"),
+        sw("axis unknown", '[sweep]\nbase = "base.toml"\nperiod = [1, 2]\n', 2,
+           "is neither a case key"),
+        sw("axis into a value", '[sweep]\nbase = "base.toml"\n"solver.h.x" = [1, 2]\n', 2,
+           "is not a table in the base case"),
+        sw("zip lengths", '[sweep]\nbase = "base.toml"\nmode = "zip"\n"solver.h" = [0.2, 0.25]'
+           '\n"verdict.grid_points" = [20]\n', 2, "needs axes of equal length"),
+        sw("mode", f'[sweep]\nbase = "base.toml"\nmode = "all"\n{ax}\n', 2, "[sweep] mode"),
+        sw("million cases", f'[sweep]\nbase = "base.toml"\n"solver.h" = [{many}]\n'
+           f'"verdict.grid_points" = [{", ".join(str(8 + k) for k in range(1000))}]\n', 2,
+           "the axes make 1,000,000 cases, more than the 10,000"),
+        sw("workers million", f'[sweep]\nbase = "base.toml"\nworkers = 1000000\n{ax}\n', 2,
+           "workers = 1000000 starts a process each"),
+        sw("workers zero", f'[sweep]\nbase = "base.toml"\nworkers = 0\n{ax}\n', 2,
+           "[sweep] workers"),
+        sw("workers oversubscribed", f'[sweep]\nbase = "base.toml"\nworkers = 100000\n'
+           f'oversubscribe = true\n{ax}\n', 2, "with oversubscribe"),
+        sw("--workers million", f'[sweep]\nbase = "base.toml"\n{ax}\n', 2,
+           "--workers = 1000000 starts a process each",
+           argv=["sweep", "--check", "s.toml", "--workers", "1000000"]),
+        sw("bad case value", '[sweep]\nbase = "base.toml"\n"solver.h" = [0.2, -1.0]\n', 2,
+           "[solver] h"),
+        sw("bad base case", '[sweep]\nbase = "base.toml"\n"solver.h" = [0.2]\n', 2,
+           "[fabric] Fxx", files={"base.toml": case(fabric='Fxx = "log(x)"\nFyy = "1"')}),
+        sw("repeated values", '[sweep]\nbase = "base.toml"\n"solver.h" = [0.2, 0.2]\n', 2,
+           "would share the folder"),
+        sw("name", f'[sweep]\nbase = "base.toml"\nname = "../x"\n{ax}\n', 2, "[sweep] name"),
+        sw("spread", f'[sweep]\nbase = "base.toml"\nspread = "seed"\n{ax}\n', 2,
+           "is not an axis"),
+        sw("user results.csv", f'[sweep]\nbase = "base.toml"\nout = "res"\n{ax}\n', 2,
+           "holds results.csv, which no sweep wrote there",
+           files={"res/results.csv": "mine\n"}, keeps=("res/results.csv",)),
+        sw("user index.html", f'[sweep]\nbase = "base.toml"\nout = "res"\n{ax}\n', 2,
+           "holds index.html, which no sweep wrote there",
+           files={"res/index.html": "<p>mine</p>"}, keeps=("res/index.html",)),
+        sw("user index.html on run", f'[sweep]\nbase = "base.toml"\nout = "res"\n{ax}\n', 2,
+           "holds index.html", files={"res/index.html": "<p>mine</p>"},
+           argv=["sweep", "s.toml", "--workers", "1"], keeps=("res/index.html",)),
+        sw("bad manifest", f'[sweep]\nbase = "base.toml"\nout = "res"\n{ax}\n', 2,
+           "sweep.json in it is not a sweep's manifest", files={"res/sweep.json": "[]"}),
+        sw("out is a file", f'[sweep]\nbase = "base.toml"\nout = "res"\n{ax}\n', 2,
+           "is a file, not a folder", files={"res": "x"}),
+        sw("check ok", f'[sweep]\nbase = "base.toml"\n{ax}\n', 0, "ok (2 cases"),
+    ]
+
+
+# -- the command line and stressgeo report --------------------------------------------------
+
+def cli_entries() -> list[Entry]:
+    two = {"one_line": False}
+    return [
+        Entry("unknown command", {}, ["rn", "x"], 2, "unknown command 'rn'"),
+        Entry("run without case", {}, ["run"], 2, "the following arguments are required",
+              **two),
+        Entry("check two cases", {}, ["check", "a", "b"], 2, "unrecognized arguments", **two),
+        Entry("run unknown option", {"case.toml": case()}, ["run", "case.toml", "--fast"], 2,
+              "unrecognized arguments: --fast", **two),
+        Entry("bench bad option", {}, ["bench", "--tols", "x"], 2, "unrecognized arguments",
+              **two),
+        Entry("bench bad value", {}, ["bench", "--orders", "x"], 2, "bench", **two),
+        Entry("check missing file", {}, ["check", "nope.toml"], 2, "no such case file"),
+        Entry("check folder", {"d": None}, ["check", "d"], 2, "is a folder"),
+        Entry("check /dev/null", {}, ["check", "/dev/null"], 2, "is a device"),
+        Entry("check binary", {"c.toml": bytes(range(256))}, ["check", "c.toml"], 2,
+              "is a binary file"),
+        Entry("check utf16", {"c.toml": case().encode("utf-16")}, ["check", "c.toml"], 2,
+              "UTF-16 encoded"),
+        Entry("check latin-1", {"c.toml": ("# caf\xe9\n" + case()).encode("latin-1")},
+              ["check", "c.toml"], 2, "byte 0xe9 is not UTF-8"),
+        Entry("check empty", {"c.toml": "  \n"}, ["check", "c.toml"], 2, "is empty"),
+        Entry("check huge", {"c.toml": "#" * 1_100_000}, ["check", "c.toml"], 2,
+              "a case file has at most"),
+        Entry("report no folder", {}, ["report", "nope"], 2, "no such folder"),
+        Entry("report empty", {"runs": None}, ["report", "runs"], 2, "no report.json"),
+        Entry("report corrupt", {"runs/a/report.json": "{not json"}, ["report", "runs"], 2,
+              "not a readable report.json"),
+        Entry("report a list", {"runs/a/report.json": "[1, 2]"}, ["report", "runs"], 2,
+              "not a stressgeo report.json"),
+        Entry("report wrong sections", {"runs/a/report.json": json.dumps(
+            {"stressgeo": "1", "errors": [1], "solver": "x"})}, ["report", "runs"], 2,
+            "not a stressgeo report.json"),
+        Entry("report binary", {"runs/a/report.json": b"\xff\xfe\x00"}, ["report", "runs"], 2,
+              "not a readable report.json"),
+    ]
+
+
+# -- misbehaving plugins (patches applied by the test) --------------------------------------
+
+def plugin_entries() -> list[Entry]:
+    text = case()
+    rows = [("backend-nan-residual", "backend 'fd' returned the residual nan"),
+            ("backend-inf-residual", "backend 'fd' returned the residual inf"),
+            ("backend-negative-residual", "backend 'fd' returned the residual -1.0"),
+            ("backend-nan-stress", "backend 'fd' returned a stress at the quadrature points "
+                                   "with a non-finite value"),
+            ("backend-nan-psi", "backend 'fd' returned psi at the quadrature points"),
+            ("backend-stress-shape", "backend 'fd' returned a stress at the quadrature points "
+                                     "of shape"),
+            ("backend-zero-dofs", "backend 'fd' returned 0 unknowns"),
+            ("backend-not-a-solution", "backend 'fd' returned dict, not a Solution"),
+            ("backend-exit-0", "backend 'fd' called sys.exit(0)"),
+            ("backend-exit-3", "backend 'fd' called sys.exit(3)"),
+            ("backend-raises", "in backend 'fd': a bug or an unsupported input"),
+            ("estimator-asymmetric", "fabric estimator 'expression' returned an asymmetric "
+                                     "fabric"),
+            ("estimator-shape", "fabric estimator 'expression' returned a fabric F of shape"),
+            ("estimator-exit", "fabric estimator 'expression' called sys.exit(0)"),
+            ("estimator-not-a-field", "returned str, not a FabricField"),
+            ("reporter-exit", "reporter 'json' called sys.exit(1)"),
+            ]
+    run = ["run", "case.toml", "--no-cache"]   # a patched plugin's results are not reused
+    out = [Entry(f"plugin {p}", {"case.toml": text}, run, 1, frag, patch=p)
+           for p, frag in rows]
+    # a NaN in a fabric is the fabric's (a formula's or a packing's), named as such
+    out.append(Entry("plugin estimator-nan-lap", {"case.toml": text}, run, 2,
+                     "the Laplacian of the fabric (ΔFxx) is NaN", patch="estimator-nan-lap"))
+    synth = PACKED.format(source="synthetic", keys="size = [20.0, 20.0]")
+    out += [Entry("plugin source-exit", {"case.toml": synth}, run, 1,
+                  "packing source 'synthetic' called sys.exit(2)", patch="source-exit"),
+            Entry("plugin source-coincident", {"case.toml": synth}, run, 2,
+                  "have the same centre", patch="source-coincident"),
+            Entry("plugin source-not-a-packing", {"case.toml": synth}, run, 1,
+                  "returned list, not a Packing", patch="source-not-a-packing")]
+    return out
+
+
+def entries() -> list[Entry]:
+    return (key_entries() + typed_entries() + formula_entries() + geometry_entries()
+            + geo_entries() + packing_entries() + output_entries() + env_entries()
+            + sweep_entries() + cli_entries() + plugin_entries())
