@@ -13,6 +13,7 @@ import hashlib
 from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from workbench import Context, FabricEstimator, FabricField, FabricSample, Params, hookimpl
 from workbench.continuum.fabric import spectral_norm, symmetric
@@ -36,17 +37,17 @@ XI_SITES = 20000
 class GrainFabricParams(Params):
     #: M, the grains the kernel averages over (kernel width w from M = φ_n A_eff, A_eff =
     #: (∫K)²/∫K² the kernel's effective area: 4π w² Gaussian; docs/theory.md §3); default 500
-    M: float | None = None
+    M: float | None = Field(None, gt=0)
     #: kernel width w (per-axis standard deviation) in length units, instead of M
-    kernel_width: float | None = None
+    kernel_width: float | None = Field(None, gt=0)
     kernel: Literal["gaussian", "lucy"] = "gaussian"
     #: gap tolerance (fraction of the radius sum) for contacts from geometry
-    tolerance: float = 1e-6
+    tolerance: float = Field(1e-6, ge=0)
     #: listed contact entries without a force count when their gap is at most this fraction of
     #: the radius sum (entries with zero force never count; see workbench.grains.contact_filter)
-    gap_tolerance: float = 1e-3
+    gap_tolerance: float = Field(1e-3, ge=0)
     #: rattler threshold: grains with fewer contacts are removed iteratively (docs/theory.md §2)
-    min_contacts: int = 2
+    min_contacts: int = Field(2, ge=0, le=1000)
     #: what to do with crossing branch vectors: drop the longer one of each pair, or refuse
     crossings: Literal["drop", "error"] = "drop"
     #: loop weights in the average: "contacts" (z^ℓ, the paper's F(r) = Σ Σ t t / 2N_C(L)) or

@@ -37,8 +37,22 @@ def _mesh_edges(mesh) -> tuple[np.ndarray, list]:
 
 
 def _domain_of_mesh(mesh, path: Path) -> Domain:
-    names = {int(v[0]): k for k, v in (mesh.field_data or {}).items() if int(v[1]) == 1}
+    pts = np.asarray(mesh.points)
+    if pts.ndim != 2 or pts.shape[1] < 2 or not len(pts) or \
+            not np.issubdtype(pts.dtype, np.number) or not np.isfinite(pts).all():
+        raise CaseError(f"the mesh in {str(path)!r} has no usable points (expected finite "
+                        f"coordinates, got an array of shape {pts.shape})", key="domain.file")
+    try:
+        names = {int(v[0]): k for k, v in (mesh.field_data or {}).items() if int(v[1]) == 1}
+    except (TypeError, ValueError, IndexError):
+        names = {}   # unreadable group names: the boundary is one part
     edges, tags = _mesh_edges(mesh)
+    edges = np.asarray(edges)
+    if edges.size and (edges.ndim != 2 or edges.shape[1] != 2
+                       or not np.issubdtype(edges.dtype, np.integer)
+                       or edges.min() < 0 or edges.max() >= len(pts)):
+        raise CaseError(f"the mesh in {str(path)!r} has boundary edges that name points it "
+                        f"does not have ({len(pts)} points)", key="domain.file")
     return domain_from_edges(mesh.points, edges, tags, names, str(path))
 
 

@@ -184,6 +184,28 @@ def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
     return p
 
 
+def _quiet_numpy(args) -> int:
+    """args.func(args) with numpy's floating-point RuntimeWarnings kept off stderr: every
+    result is checked finite where it is received (a NaN is an error naming its source),
+    so the raw warning adds nothing but noise; --verbose counts them in one line. Other
+    warnings are shown as usual."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        try:
+            return args.func(args)
+        finally:
+            numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+            for w in caught:
+                if not issubclass(w.category, RuntimeWarning):
+                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+            if numeric and getattr(args, "verbose", False):
+                print(f"note: {len(numeric)} floating-point warning(s) from numpy (first: "
+                      f"{str(numeric[0].message).splitlines()[0]}); results are checked "
+                      "finite", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     # a built-in command does not load the plugins' commands (it loads only what it uses)
@@ -203,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser(commands).parse_args(argv)
     args.debug = getattr(args, "debug", False)
     try:
-        return args.func(args)
+        return _quiet_numpy(args)
     except StressgeoError as exc:
         _report_error(exc, args.debug)
         return exc.exit_code

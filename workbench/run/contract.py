@@ -63,7 +63,8 @@ def check_fabric_sample(sample, n: int, component: str) -> None:
     _shape(sample.div, (n, 2), "a fabric divergence", component, finite=False)
     _shape(sample.lap, (n, 2, 2), "a fabric Laplacian", component, finite=False)
     with np.errstate(invalid="ignore"):
-        scale = float(np.nanmax(np.abs(F))) if np.isfinite(F).any() else 0.0
+        finite = np.abs(F[np.isfinite(F)])   # the largest finite |F|: inf is not a scale
+        scale = float(finite.max()) if finite.size else 0.0
         gap = np.nan_to_num(np.abs(F[:, 0, 1] - F[:, 1, 0]))
     if scale > 0 and gap.max() > SYMMETRY_TOLERANCE * scale:
         k = int(np.argmax(gap))
