@@ -92,7 +92,8 @@ def test_special_case_files(tmp_path):
 @pytest.mark.parametrize("fxx, fragments", [
     ('"' + "+".join(["x"] * 16001) + '"', ["[fabric] Fxx", "longer than MAX_LENGTH = 32,000 "
                                          "characters", "(32001 characters)"]),
-    ('"' + "+".join(["x"] * 12000) + '"', ["[fabric] Fxx", "more than MAX_NODES = 40,000"]),
+    ('"' + "+".join("(" + "+".join(["x*y"] * 1000) + ")" for _ in range(6)) + '"',
+     ["[fabric] Fxx", "more than MAX_NODES = 40,000 syntax-tree nodes"]),
     ('"' + "sin(" * 12 + "x" + ")" * 12 + '"', ["[fabric] Fxx", "more than 8 nested function"]),
     ('"9**9**9**9"', ["[fabric] Fxx", "'9 ** 9 ** 9' is too large", "10^3.7e+08"]),
     ('"x**(10**10)"', ["[fabric] Fxx", "exponent 1e+10", "at most 1000"]),

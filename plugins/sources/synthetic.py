@@ -48,7 +48,7 @@ class SyntheticParams(Params):
     #: √(mean loop area) of the reference network, length units
     loop_size: float = Field(1.6, gt=0)
     #: principal stretch ratio of the affine map A (1 = isotropic)
-    stretch: float = Field(1.0, gt=0)
+    stretch: float = 1.0
     #: direction of the larger stretch, degrees from x
     angle: float = 0.0
     #: linear gradient of the local stretch a(u), per unit length along the modulation direction

@@ -424,7 +424,7 @@ def packing_entries() -> list[Entry]:
     synth = [("loop_size = 0.0", "[packing] loop_size"),
              ("loop_size = -1.0", "[packing] loop_size"), ("seed = -1", "[packing] seed"),
              ("lloyd = 100000000", "less than or equal to 200"), ("lloyd = -1", "lloyd"),
-             ("stretch = 0.0", "[packing] stretch"), ("stripes_period = 0.0", "stripes_period"),
+ ("stripes_period = 0.0", "stripes_period"),
              ("size = [100000.0, 100000.0]", "more than the 5e+06"),
              ("size = 100000000000", "more than the 5e+06"),
              ("size = [10.0, nan]", "[packing.size]"), ("seed = 1.5", "[packing] seed"),
@@ -434,6 +434,9 @@ def packing_entries() -> list[Entry]:
                                                           keys=f"size = [20.0, 20.0]\n{t_}"
                                                           if not t_.startswith("size")
                                                           else t_), 2, frag))
+    out.append(Entry("synthetic stretch = -1.0 on run", {"case.toml": PACKED.format(
+        source="synthetic", keys="size = [20.0, 20.0]\nstretch = -1.0")},
+        ["run", "case.toml"], 2, "stretch"))   # checked when the packing is made
     out.append(check("unknown source", PACKED.format(source="lammps-dumpp", keys=""), 2,
                      "unknown packing source 'lammps-dumpp'"))
     out.append(check("source typo", PACKED.format(source="synthetic", keys="").replace(
@@ -616,6 +619,18 @@ def plugin_entries() -> list[Entry]:
     run = ["run", "case.toml", "--no-cache"]   # a patched plugin's results are not reused
     out = [Entry(f"plugin {p}", {"case.toml": text}, run, 1, frag, patch=p)
            for p, frag in rows]
+    vtu = case().replace('formats = ["json"]', 'formats = ["json", "vtu"]')
+    out.append(Entry("plugin reporter-partial", {"case.toml": vtu}, run, 1,
+                     "stage 'report:vtu' failed: OSError: disk full", patch="reporter-partial"))
+    out.append(Entry("interrupted solve", {"case.toml": text}, run, 130, "interrupted",
+                     patch="interrupt"))
+    hull = PACKED.format(source="synthetic", keys="size = [20.0, 20.0]").replace(
+        'shape = "packing"', 'shape = "packing"\nregion = "hull"') + (
+        '[loading]\nkind = "traction"\n[loading.top]\nty = 1.0\n[loading.bottom]\nty = -1.0\n'
+        '[solver]\nbackend = "mfem"\nh = 2.0\n')
+    out.append(Entry("hull traction on a missing part", {"case.toml": hull}, run, 2,
+                     "unknown boundary part 'top'; the domain has parts edge0",
+                     needs=("mfem", "gmsh")))
     # a NaN in a fabric is the fabric's (a formula's or a packing's), named as such
     out.append(Entry("plugin estimator-nan-lap", {"case.toml": text}, run, 2,
                      "the Laplacian of the fabric (ΔFxx) is NaN", patch="estimator-nan-lap"))

@@ -143,6 +143,17 @@ def apply_patch(name: str, monkeypatch) -> None:
         monkeypatch.setattr(expression.ExpressionEstimator, "estimate", lambda *a: "F")
     elif name == "reporter-exit":
         monkeypatch.setattr(json_report.JSONReporter, "write", _exit(1))
+    elif name == "reporter-partial":
+        from stressgeo_plugins.reporters import vtu_report
+
+        def partial(self, result, outdir, params):
+            (Path(outdir) / "solution.vtu").write_text("<VTKFile")   # half a file
+            raise OSError("disk full")
+        monkeypatch.setattr(vtu_report.VTUReporter, "write", partial)
+    elif name == "interrupt":
+        def interrupt(*args):
+            raise KeyboardInterrupt
+        monkeypatch.setattr(fd.FiniteDifferenceBackend, "solve", interrupt)
     elif name == "source-exit":
         monkeypatch.setattr(synthetic.SyntheticSource, "load", _exit(2))
     elif name == "source-coincident":
@@ -193,6 +204,7 @@ def test_hostile_input(entry, tmp_path, monkeypatch):
     assert not (tmp_path / "PWNED").exists(), "a domain script or formula ran a command"
     for name in entry.keeps:
         assert (tmp_path / name).exists(), f"{name} was deleted"
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".")], "staging left behind"
     assert code == entry.code, (code, err, out)
     if entry.code == 0:
         assert entry.fragment in out, out

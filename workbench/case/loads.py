@@ -132,9 +132,15 @@ class TractionLoads(CaseLoads):
         from workbench.case.loader import traction_tables
         from workbench.continuum.boundary_data import ExpressionTraction
 
-        curved = domain.curved_parts
+        curved, parts = domain.curved_parts, domain.parts
+        tables = traction_tables(self.case)
+        for part in tables:   # a packing's hull is known only now: its parts checked here
+            if part not in parts:
+                shown = ", ".join(parts[:8]) + (", ..." if len(parts) > 8 else "")
+                raise CaseError(f"unknown boundary part {part!r}; the domain has parts "
+                                f"{shown}", file=self.case.file, key=f"loading.{part}")
         return {part: ExpressionTraction(t.tx, t.ty, curved=part in curved)
-                for part, t in traction_tables(self.case).items()}
+                for part, t in tables.items()}
 
     def boundary(self, domain, fabric=None):
         from workbench.continuum.boundary_data import TractionBoundaryData

@@ -274,20 +274,9 @@ class Runner:
                 for M in spec.M_sweep]
         result.extra["comparison"] = comparison
 
-    def write_reports(self, result: RunResult, outdir: Path) -> None:
-        """Write every requested report (and always report.json) into a staging folder that
-        then replaces outdir as a whole, so no file of an earlier run survives beside this
-        run's."""
-        formats = list(dict.fromkeys(self.case.model.output.formats))
-        if "json" not in formats:
-            formats.append("json")   # it says why a run failed, and marks the folder as ours
-        # html after the pictures it shows; json last, so its stage timings include the others
-        formats.sort(key=lambda f: {"html": 1, "json": 2}.get(f, 0))
-        try:
-            staged = StagedOutput(outdir)
-        except StressgeoError as exc:
-            result.fail(exc, "output")
-            return
+    def _write_staged(self, result: RunResult, staged: StagedOutput,
+                      formats: list[str]) -> list[Path]:
+        """Each reporter's files in the staging folder (report.json always); their paths."""
         written: list[Path] = []
         for fmt in formats:
             if fmt != "json" and result.domain is None:
@@ -309,6 +298,27 @@ class Runner:
                  "status": "failed", "files": ["report.json"],
                  **failure_fields(result.error, result.failed_stage)},
                 indent=2) + "\n"))
+        return written
+
+    def write_reports(self, result: RunResult, outdir: Path) -> None:
+        """Write every requested report (and always report.json) into a staging folder that
+        then replaces outdir as a whole, so no file of an earlier run survives beside this
+        run's."""
+        formats = list(dict.fromkeys(self.case.model.output.formats))
+        if "json" not in formats:
+            formats.append("json")   # it says why a run failed, and marks the folder as ours
+        # html after the pictures it shows; json last, so its stage timings include the others
+        formats.sort(key=lambda f: {"html": 1, "json": 2}.get(f, 0))
+        try:
+            staged = StagedOutput(outdir)
+        except StressgeoError as exc:
+            result.fail(exc, "output")
+            return
+        try:
+            written = self._write_staged(result, staged, formats)
+        except BaseException:   # interrupted (Ctrl-C) while writing: no staging folder left
+            staged.discard()
+            raise
         staged.keep_only(written)   # a failed reporter's partial file is not kept
         try:
             staged.commit()

@@ -60,7 +60,7 @@ def estimate_fabric(case: Case, registry: Registry, context: Context,
     est = registry.get("fabric", name)()
     fabric = calling(component("fabric", name), lambda: est.estimate(
         params if params is not None else case.params["fabric"], context))
-    if not isinstance(fabric, FabricField):
+    if not isinstance(fabric, FabricField) and not callable(getattr(fabric, "evaluate", None)):
         raise PluginError(f"{component('fabric', name)} returned {type(fabric).__name__}, "
                           "not a FabricField")
     return fabric
