@@ -224,6 +224,9 @@ FORMULAS = [
     ('"1j"', "[fabric] Fxx"), ('"x; import os"', "[fabric] Fxx"),
     ('"x if True else y"', "[fabric] Fxx"), ('"x == y"', "[fabric] Fxx"),
     ('"-1.0"', "not positive definite"),
+    ('"2 + 1e-3/(x - sqrt(2)/2)"', "divides by x - sqrt(2)/2, which changes sign inside"),
+    ('"2 + 1e-6/(x**2 + y**2 - 0.5)"', "which changes sign inside the domain"),
+    ('"2 + 1/(x + 3)"', None), ('"2 + x/(1 + y**2)"', None),
 ]
 
 
@@ -253,6 +256,8 @@ def formula_entries() -> list[Entry]:
         ('[loading]\nkind = "traction"\ntop = 1.0', "expected a table with tx and ty"),
         ('[loading]\nkind = "traction"\n[loading.top]\ntz = 1.0', "[loading.top] tz"),
         ('[loading]\nkind = "packing"', '[loading] kind = "packing" needs a [packing]'),
+        ('[loading]\nkind = "exact"\npsi = "x**2/(y - pi/5)"', "[loading] psi: 'x**2/(y - pi/5)' "
+         "divides by y - pi/5"),
     ]
     out += [check(f"load {k}", case(loading=text), 2, frag) for k, (text, frag)
             in enumerate(loads)]

@@ -310,3 +310,37 @@ def _singular_point(form: NumericExpression, piece: Piece, cuts=()) -> np.ndarra
     if max(abs(totals[1] - totals[0]), abs(totals[2] - totals[1])) > SINGULAR_CHANGE * scale:
         return piece.point(np.array([peak]))[0]
     return None
+
+
+def check_no_pole(text, inside: np.ndarray, key: str, file: str) -> None:
+    """Refuse a formula that divides by something vanishing inside the domain between sample
+    points (1/(x - sqrt(2)/2) is finite on every grid point, yet infinite on a line): each
+    denominator (a negative power's base) that takes both signs on the interior points has a
+    zero between them (the domain is connected), so the formula has a pole there."""
+    if not isinstance(text, str) or not ("/" in text or "**-" in text.replace(" ", "")
+                                         or "**(-" in text.replace(" ", "")):
+        return
+    import sympy as sp
+
+    from workbench.fields.expressions import parse, symbols
+
+    expr = parse(text)
+    sym = symbols()
+    x, y = sym["x"], sym["y"]
+    bases = {p.base for p in expr.atoms(sp.Pow) if p.exp.is_negative and p.base.free_symbols}
+    for base in sorted(bases, key=sp.default_sort_key):
+        f = sp.lambdify((x, y), base, modules="numpy")
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            v = np.broadcast_to(np.asarray(f(inside[:, 0], inside[:, 1])), (len(inside),))
+        if np.iscomplexobj(v):
+            continue
+        v = v.astype(float)
+        ok = np.isfinite(v)
+        if ok.any() and v[ok].min() < 0 < v[ok].max():
+            lo, hi = inside[ok][np.argmin(v[ok])], inside[ok][np.argmax(v[ok])]
+            raise CaseError(f"{abbreviate(text)!r} divides by {abbreviate(str(base), 40)}, "
+                            f"which changes sign inside the domain (negative at ({lo[0]:.4g}, "
+                            f"{lo[1]:.4g}), positive at ({hi[0]:.4g}, {hi[1]:.4g})), so it is "
+                            "infinite on a curve between them; expected a formula finite "
+                            "everywhere in the domain", file=file, key=key)

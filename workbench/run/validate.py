@@ -142,10 +142,11 @@ def _fabric_values(case: Case, registry: Registry, domain, run: RunStages | None
     the fabric they give (None for a packing's fabric, estimated by the run)."""
     if case.model.packing is not None:
         return None
-    _, everywhere = _sample_points(domain)
+    inside, everywhere = _sample_points(domain)
     params = case.params["fabric"]
     for key, text in values.expression_keys(params).items():
         values.check_formula(text, ("x", "y"), everywhere, f"fabric.{key}", case.file)
+        values.check_no_pole(text, inside, f"fabric.{key}", case.file)
         values.check_smooth(text, everywhere, f"fabric.{key}", case.file)
     if run is not None:
         return run.fabric()
@@ -174,6 +175,7 @@ def _load_values(case: Case, domain, fabric) -> None:
         import sympy as sp
 
         values.check_formula(loading.psi, ("x", "y"), everywhere, "loading.psi", case.file)
+        values.check_no_pole(loading.psi, inside, "loading.psi", case.file)
         values.check_smooth(loading.psi, everywhere, "loading.psi", case.file)
         psi = parse(loading.psi)
         for wrt in ("x", "y", "xx", "xy", "yy"):
@@ -182,6 +184,7 @@ def _load_values(case: Case, domain, fabric) -> None:
                                  what=f"the derivative psi_{wrt} = {abbreviate(str(d), 40)!r}")
     if loading.rhs is not None:
         values.check_formula(loading.rhs, ("x", "y"), everywhere, "loading.rhs", case.file)
+        values.check_no_pole(loading.rhs, inside, "loading.rhs", case.file)
     elif loading.kind == "exact" and fabric is not None and fabric.symbolic() is not None:
         from workbench.continuum.problem import manufactured_rhs
 
