@@ -41,6 +41,16 @@ def run(args) -> int:
               and (args.methods is None or pt[1] in args.methods)
               and (args.orders is None or pt[1] == "fd" or pt[2] in args.orders)
               and (args.sizes is None or pt[3] in args.sizes)]
+    from workbench.errors import StressgeoError
+
+    if args.repeat < 1 or args.repeat > 1000:
+        raise StressgeoError(f"bench --repeat {args.repeat}: expected 1 to 1000 timed runs")
+    if not points:
+        every = plan(args.quick)
+        raise StressgeoError(
+            "bench: no benchmark point matches the options (orders "
+            f"{sorted({o for _, m, o, _ in every if m != 'fd'})}, sizes "
+            f"{sorted({n for *_, n in every})}, methods {sorted({m for _, m, _, _ in every})})")
     missing = {m for m, mod in PEER_MODULES.items() if importlib.util.find_spec(mod) is None}
     if missing:
         print(f"note: {', '.join(sorted(missing))} not installed (pip install "
