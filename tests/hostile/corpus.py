@@ -357,6 +357,18 @@ GEO_BAD = [
 ]
 
 
+def _two_squares(inner: bool = False) -> str:
+    """A gmsh 2.2 mesh of two boundary loops: side by side, or one inside the other."""
+    b = [(0.4, 0.4), (0.6, 0.4), (0.6, 0.6), (0.4, 0.6)] if inner else \
+        [(2, 0), (3, 0), (3, 1), (2, 1)]
+    pts = [(0, 0), (1, 0), (1, 1), (0, 1), *b]
+    nodes = "".join(f"{k + 1} {x} {y} 0\n" for k, (x, y) in enumerate(pts))
+    lines = [(1, 2), (2, 3), (3, 4), (4, 1), (5, 6), (6, 7), (7, 8), (8, 5)]
+    elems = "".join(f"{k + 1} 1 2 0 0 {a} {c}\n" for k, (a, c) in enumerate(lines))
+    return (f"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n{len(pts)}\n{nodes}$EndNodes\n"
+            f"$Elements\n{len(lines)}\n{elems}$EndElements\n")
+
+
 def geo_entries() -> list[Entry]:
     out = []
     solver = 'backend = "mfem"\nh = 0.25\nmesh_time_limit = 20.0'
@@ -383,11 +395,13 @@ def geo_entries() -> list[Entry]:
              ("junk.msh", "hello\nworld\n", "meshio cannot read the domain file"),
              ("empty.msh", "", "meshio cannot read the domain file"),
              ("bin.msh", bytes(range(256)) * 8, "meshio cannot read the domain file"),
-             ("folder.msh", None, "is a folder, expected a mesh file")]
+             ("folder.msh", None, "is a folder, expected a mesh file"),
+             ("two.msh", _two_squares(), "lies outside the outer boundary"),
+             ("hole.msh", _two_squares(inner=True), "ok")]
     for name, content, frag in other:
         out.append(check(f"domain file {name}", case(
-            domain=f'shape = "file"\nfile = "{name}"', solver=solver), 2, frag,
-            files={name: content}, needs=("gmsh", "mfem")))
+            domain=f'shape = "file"\nfile = "{name}"', solver=solver), 0 if frag == "ok" else 2,
+            frag, files={name: content}, needs=("gmsh", "mfem")))
     return out
 
 

@@ -329,6 +329,14 @@ def domain_from_edges(points: np.ndarray, edges: np.ndarray, tags: list, names: 
         loops.append((idx, [tags[k] for k, _ in loop_edges]))
     areas = [polygon_area(pts[idx]) for idx, _ in loops]
     order = np.argsort(np.abs(areas))[::-1]
+    outer = pts[loops[order[0]][0]]
+    for k in order[1:]:   # a hole is inside the outer boundary (not beside it: two domains)
+        inside = _inside_polygon(pts[loops[k][0]], outer)
+        if not inside.all():
+            x, y = pts[loops[k][0][int(np.argmin(inside))]]
+            raise CaseError(f"domain file {file!r}: a boundary loop through ({x:.6g}, {y:.6g}) "
+                            "lies outside the outer boundary; a domain is one region, its "
+                            "other loops holes inside it", key="domain.file")
     out = []
     for rank, k in enumerate(order):
         idx, ltags = loops[k]
