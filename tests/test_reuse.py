@@ -239,5 +239,5 @@ def test_a_bad_budget_in_the_environment_is_one_clear_error(fresh, monkeypatch, 
     case = Path(__file__).resolve().parents[1] / "cases" / "uniform-compression.toml"
     assert main(["run", str(case), "-q", "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert f"environment variable {name} = 'lots': expected a number >= 0" in err
+    assert f"environment variable {name} = 'lots': expected a finite number of" in err
     assert "Traceback" not in err
