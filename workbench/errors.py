@@ -40,6 +40,15 @@ class CaseError(StressgeoError):
             where += ": " + format_key(key)
         super().__init__(f"{where}: {message}")
 
+    def __reduce__(self):
+        # a CaseError raised in a child process (meshing under its time limit) comes back
+        # with its file and key, not with its message as the detail
+        return (_case_error, (type(self), self.detail, self.file, self.key))
+
+
+def _case_error(cls, detail, file, key):
+    return cls(detail, file=file, key=key)
+
 
 def format_key(key: str) -> str:
     """'loading.top.tx' -> '[loading.top] tx'; 'domain' -> '[domain]'."""

@@ -273,6 +273,14 @@ class GmshMesher:
         a, b, c = verts[tri[:, 0]], verts[tri[:, 1]], verts[tri[:, 2]]
         area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
         tri[area < 0] = tri[area < 0][:, [0, 2, 1]]
+        scale = float(np.ptp(verts, axis=0).max()) if len(verts) else 0.0
+        flat = np.abs(area) <= 1e-12 * scale ** 2
+        if from_file and flat.any():   # a mesh file's own triangles: the solve would be singular
+            k = int(np.argmax(flat))
+            x, y = verts[tri[k]].mean(axis=0)
+            raise CaseError(f"the mesh in {str(self.domain.params.get('file'))!r} has "
+                            f"{int(flat.sum())} degenerate triangle(s) (zero area; the first "
+                            f"near ({x:.6g}, {y:.6g})); remesh it", key="domain.file")
         edges = boundary_edges(tri)
         # part and CAD entity of each boundary edge, from the physical groups' line elements
         key_part: dict[tuple[int, int], tuple[int, int]] = {}

@@ -71,6 +71,16 @@ def _two_squares(inner: bool = False) -> str:
             f"$Elements\n{len(lines)}\n{elems}$EndElements\n")
 
 
+def _flat_triangle() -> str:
+    """A unit square of two triangles and a third of zero area along its bottom side."""
+    pts = [(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0)]
+    nodes = "".join(f"{k + 1} {x} {y} 0\n" for k, (x, y) in enumerate(pts))
+    tris = [(1, 2, 3), (1, 3, 4), (1, 5, 2)]
+    elems = "".join(f"{k + 1} 2 2 0 0 {a} {b} {c}\n" for k, (a, b, c) in enumerate(tris))
+    return (f"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n{len(pts)}\n{nodes}$EndNodes\n"
+            f"$Elements\n{len(tris)}\n{elems}$EndElements\n")
+
+
 def geo_entries() -> list[Entry]:
     out = []
     solver = 'backend = "mfem"\nh = 0.25\nmesh_time_limit = 20.0'
@@ -100,6 +110,11 @@ def geo_entries() -> list[Entry]:
              ("folder.msh", None, "is a folder, expected a mesh file"),
              ("two.msh", _two_squares(), "lies outside the outer boundary"),
              ("hole.msh", _two_squares(inner=True), "ok")]
+    out.append(Entry("domain file with a degenerate triangle", {
+        "case.toml": case(domain='shape = "file"\nfile = "flat.msh"', solver=solver),
+        "flat.msh": _flat_triangle()}, ["run", "case.toml", "--no-cache"], 2,
+        "has 1 degenerate triangle(s) (zero area; the first near (0.5, 0))",
+        needs=("gmsh", "mfem")))
     for name, content, frag in other:
         out.append(check(f"domain file {name}", case(
             domain=f'shape = "file"\nfile = "{name}"', solver=solver), 0 if frag == "ok" else 2,

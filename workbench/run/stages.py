@@ -199,8 +199,13 @@ def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
     name = component("backend", solver.backend)
     with mesh_time_limit(solver.mesh_time_limit, case.file), \
             solve_size_limit(solver.max_unknowns, case.file):
-        solution = calling(name, lambda: solve_with_holes(backend, problem,
-                                                          case.params["solver"]))
+        try:
+            solution = calling(name, lambda: solve_with_holes(backend, problem,
+                                                              case.params["solver"]))
+        except CaseError as exc:
+            if exc.file is not None:
+                raise
+            raise CaseError(exc.detail, file=case.file, key=exc.key) from None
     check_solution(solution, name)
     return solution
 
