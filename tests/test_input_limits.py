@@ -133,3 +133,34 @@ def test_keep_only_removes_what_no_reporter_returned(tmp_path):
     staged.keep_only([keep])
     assert sorted(os.listdir(staged.path)) == ["report.json"]
     staged.discard()
+
+
+def test_a_forged_cache_entry_is_recomputed_not_used(tmp_path, monkeypatch):
+    """A verdict entry of the on-disk stage cache replaced by a dict (checksum made to match)
+    is not handed to the run ('dict' object has no attribute 'verdict'): it is recomputed."""
+    import hashlib
+    import pickle
+
+    from workbench.cli.main import main
+    from workbench.continuum.verdict import Classification
+    from workbench.services import cache
+
+    monkeypatch.setenv("STRESSGEO_CACHE_DIR", str(tmp_path / "cache"))
+    case = tmp_path / "case.toml"
+    case.write_text('[domain]\nshape = "rectangle"\nbounds = [0.0, 0.0, 1.0, 1.0]\n[fabric]\n'
+                    'estimator = "expression"\nFxx = "1.0 + 0.1*x"\nFyy = "1.0"\n')
+    assert main(["run", str(case), "-q", "--out", str(tmp_path / "a")]) == 0
+    forged = 0
+    head = len(cache._MAGIC) + 64 + 1 + 64 + 1
+    for path in (tmp_path / "cache").rglob("*.pickle"):
+        blob = path.read_bytes()
+        if isinstance(pickle.loads(blob[head:]), Classification):
+            payload = pickle.dumps({"verdict": "hyperbolic"})
+            path.write_bytes(blob[:len(cache._MAGIC) + 65]
+                             + hashlib.sha256(payload).hexdigest().encode()
+                             + blob[head - 1:head] + payload)
+            forged += 1
+    assert forged == 1
+    cache.stage_cache._store.clear()   # a new process: only the disk remains
+    assert main(["run", str(case), "-q", "--out", str(tmp_path / "b")]) == 0
+    assert json.loads((tmp_path / "b" / "report.json").read_text())["verdict"] == "elliptic"

@@ -73,7 +73,7 @@ class Runner:
         return tuple(out)
 
     def cached(self, stage: str, sections: tuple[str, ...], make,
-               kinds: tuple[str, ...] = ("packing", "fabric")):
+               kinds: tuple[str, ...] = ("packing", "fabric"), kind: type | None = None):
         """A stage result from the cache (memory, then disk) when the case sections it reads,
         the files they name and the code of the components of ``kinds`` are unchanged."""
         if not self.cache:
@@ -82,7 +82,8 @@ class Runner:
         key = content_key(stage, *[raw.get(s) or {} for s in sections],
                           base_dir=self.case.base_dir, versions=self._versions(kinds))
         with reuse(self._record):
-            return reusable(stage, key, make)
+            return reusable(stage, key, make,
+                            valid=None if kind is None else lambda v: isinstance(v, kind))
 
     def _record(self, stage: str, where: str) -> None:
         """A result reused from the cache ("memory" or "disk")."""
@@ -91,9 +92,11 @@ class Runner:
             self.from_disk.append(stage)
 
     def _packing(self):
+        from workbench.grains.packing import Packing
+
         return self.cached("packing", ("packing",),
                             lambda: stages.load_packing(self.case, self.registry, self.context),
-                            ("packing",))
+                            ("packing",), kind=Packing)
 
     @contextmanager
     def _stage(self, result: RunResult, name: str):
@@ -197,7 +200,8 @@ class Runner:
         with stage(result, "fabric summary"):
             report = copy.deepcopy(self.cached(
                 "fabric summary", _VERDICT_READS,
-                lambda: stages.fabric_report(case, result.fabric, result.domain, network)))
+                lambda: stages.fabric_report(case, result.fabric, result.domain, network),
+                kind=dict))
             result.fabric_summary = report.pop("fabric")
             result.extra.update(report)
         if m.solver is not None:
@@ -241,9 +245,11 @@ class Runner:
     def verdict(self, domain, fabric):
         """The verdict stage's result (the stage cache's when its inputs are unchanged)."""
         if self._verdict is None:
+            from workbench.continuum.verdict import Classification
+
             self._verdict = self.cached(
                 "verdict", _VERDICT_READS,
-                lambda: stages.checked_verdict(self.case, fabric, domain))
+                lambda: stages.checked_verdict(self.case, fabric, domain), kind=Classification)
         return self._verdict
 
     def _discrete(self, result: RunResult, network) -> None:

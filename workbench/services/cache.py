@@ -270,12 +270,17 @@ def reusing() -> Callable[[str, str], None] | None:
     return _RECORDER.get()
 
 
-def reusable(stage: str, key: str, make: Callable[[], Any], disk: bool = True) -> Any:
-    """make() or, inside :func:`reuse`, the result stored under key (memory, then disk)."""
+def reusable(stage: str, key: str, make: Callable[[], Any], disk: bool = True,
+             valid: Callable[[Any], bool] | None = None) -> Any:
+    """make() or, inside :func:`reuse`, the result stored under key (memory, then disk);
+    a stored value that ``valid`` refuses (a damaged or forged entry of the wrong kind) is
+    recomputed and replaced instead of handed to the run."""
     record = _RECORDER.get()
     if record is None:
         return make()
     hit, where = stage_cache.get(key, disk=disk)
+    if hit is not None and valid is not None and not valid(hit):
+        hit = None
     if hit is not None:
         record(stage, where)
         return hit
