@@ -67,9 +67,10 @@ class MFEMParams(Params):
         default=False, description="a condition estimate above condition_limit is a warning "
                                    "in the solution info instead of an error")
     target_error: float | None = Field(
-        default=None, gt=0, lt=1,
-        description="σ relative L2 error wanted: p (from order up to 8), then h, are raised "
-                    "until the p/p+1 estimate meets it")
+        default=None, ge=1e-12, lt=1,
+        description="σ relative L2 error wanted (at least 1e-12: round-off floors the error "
+                    "near 1e-11): p (from order up to 8), then h, are raised until the p/p+1 "
+                    "estimate meets it, each step within max_unknowns")
     chunk: int = Field(default=2048, ge=64, description="elements per batched assembly block")
 
     @model_validator(mode="after")

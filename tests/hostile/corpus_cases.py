@@ -135,6 +135,16 @@ def typed_entries() -> list[Entry]:
               ("h = 0.25\nmesh_time_limit = -5.0", "[solver] mesh_time_limit"),
               ("h = 0.25\nresidual_tol = 0.0", "residual_tol"),
               ("h = true", "[solver] h"), ("h = [0.25]", "[solver] h")]
+    mfem = [("h = 0.25\nrefine = [[0.5, 0.5]]\nrefine_h = 1e-9", "is finer than h/1000"),
+            ("h = 0.25\ntarget_error = 1e-300", "[solver] target_error"),
+            ("h = 0.25\norder = 99", "[solver] order"), ("h = 0.25\nchunk = 1", "chunk")]
+    out += [check(f"mfem {t}", case(solver=f'backend = "mfem"\n{t}'), 2, f,
+                  needs=("mfem", "gmsh")) for t, f in mfem]
+    out.append(Entry("mfem target_error beyond max_unknowns", {"case.toml": case(
+        fabric='Fxx = "1 + 0.5*x"\nFyy = "1.0"', loading='[loading]\nkind = "exact"\n'
+        'psi = "exp(x)*sin(3*y)"', solver='backend = "mfem"\nh = 0.5\norder = 2\n'
+        'target_error = 1e-11\nmax_unknowns = 3000')}, ["run", "case.toml", "--no-cache"], 2,
+        "target_error = 1e-11: the solve at p = ", needs=("mfem", "gmsh")))
     out += [check(f"solver {t}", case(solver=f'backend = "fd"\n{t}'), 2, f) for t, f in solver]
     numbers = [("bounds = [0.0, 0.0, nan, 1.0]", "[domain] bounds[2]: Input should be a finite"),
                ("bounds = [0.0, 0.0, inf, 1.0]", "[domain] bounds[2]: Input should be a finite"),
