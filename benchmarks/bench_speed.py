@@ -101,6 +101,7 @@ def symbolic_setup() -> dict:
     code = """
 import json, time
 from workbench import load_case
+from workbench.continuum.problem import Problem
 from workbench.run import stages
 from workbench.run.runner import Runner
 import sympy  # noqa: F401  (the import is not the set-up)
@@ -112,7 +113,7 @@ for _ in range(2):
     dom = case.domain()
     b = r.loads.boundary(dom)
     fab = stages.estimate_fabric(case, r.registry, r.context)
-    stages.build_problem(r.loads, dom, fab, b)
+    Problem(dom, fab, b, *stages.problem_parts(r.loads, dom, fab))
     out.append(time.perf_counter() - t0)
 print(json.dumps(out))
 """
@@ -205,6 +206,7 @@ def factor_storage(hs=(0.02, 0.01, 0.007)) -> list[dict]:
     from stressgeo_plugins.backends import fd
 
     from workbench import load_case
+    from workbench.continuum.problem import Problem
     from workbench.run import stages
     from workbench.run.runner import Runner
     from workbench.services.cache import DiskCache
@@ -214,7 +216,7 @@ def factor_storage(hs=(0.02, 0.01, 0.007)) -> list[dict]:
     r = Runner(case, cache=False)
     dom = case.domain()
     fab = stages.estimate_fabric(case, r.registry, r.context)
-    problem = stages.build_problem(r.loads, dom, fab, r.loads.boundary(dom))
+    problem = Problem(dom, fab, r.loads.boundary(dom), *stages.problem_parts(r.loads, dom, fab))
     rows = []
     seen = {}
 

@@ -116,11 +116,6 @@ def _runner(problem: BenchProblem, method: str, order: int, n: int):
     raise ValueError(f"unknown method {method!r}")
 
 
-def run_point(problem: BenchProblem, method: str, order: int, n: int, repeat: int) -> Row:
-    """Median of ``repeat`` timed runs (after one untimed warm-up run) and the peak RSS."""
-    return run_points([(problem, method, order, n)], repeat)[0]
-
-
 def run_points(points: list[tuple[BenchProblem, str, int, int]], repeat: int,
                progress=None) -> list[Row]:
     """Every point's median of ``repeat`` timed runs after one untimed warm-up run (which

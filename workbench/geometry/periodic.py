@@ -108,7 +108,3 @@ class NeighbourSearch:
     def ball(self, queries: np.ndarray, r) -> list[list[int]]:
         """For each query point, the indices of the points within r (scalar or per query)."""
         return self.tree.query_ball_point(self._to_tree(np.asarray(queries, dtype=float)), r)
-
-    def separation(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """b - a as a minimum image."""
-        return minimum_image(b - a, self.box)

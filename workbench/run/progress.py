@@ -4,10 +4,7 @@ seconds so far (rich), shown only when stderr is a terminal, so logs and pipes s
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
 from contextlib import contextmanager
-
-StageHook = Callable[[str], None]
 
 
 @contextmanager

@@ -17,7 +17,6 @@ from workbench.plugin.capabilities import AveragingEstimator, GrainFabric
 if TYPE_CHECKING:
     from workbench.case.loader import Case
     from workbench.case.loads import CaseLoads
-    from workbench.continuum.boundary_data import BoundaryData
     from workbench.continuum.fabric import FabricField
     from workbench.continuum.problem import Problem
     from workbench.continuum.solution import Solution
@@ -145,14 +144,6 @@ def refuse_ill_posed(case: Case, classification: Classification) -> None:
         f"|λmin/λmax| ≤ {ps['tolerance']:.0e} on {ps['degenerate_area_fraction']:.1%} of the "
         f"domain, min eigenvalue {ps['min_eigenvalue']:.4g}), so the boundary-value problem "
         "is ill-posed there (docs/theory.md §6); a run reports the verdict")
-
-
-def build_problem(loads: CaseLoads, domain: Domain, fabric: FabricField,
-                  boundary: BoundaryData) -> Problem:
-    """Domain, fabric, boundary data, right-hand side and (when known) the exact solution."""
-    from workbench.continuum.problem import Problem
-
-    return Problem(domain, fabric, boundary, *problem_parts(loads, domain, fabric))
 
 
 def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tuple:
