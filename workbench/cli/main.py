@@ -107,7 +107,7 @@ def _cmd_report(args) -> int:
               f"({'; '.join(h for _, h in missing)})", file=sys.stderr)
         return 2
     index = reporter.index_folder(args.folder)
-    print(f"wrote {index}")
+    _say(args, f"wrote {index}")
     return 0
 
 
@@ -121,11 +121,14 @@ BUILTIN = (*EXAMPLES, "--version")   # these never need the plugins' commands
 
 
 def _common(p: argparse.ArgumentParser) -> None:
+    """--debug, --quiet and --verbose, accepted before the command and after it alike (not
+    set: absent, so that one given before the command is not reset by the command's)."""
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    g.add_argument("-v", "--verbose", action="store_true",
+    g.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="print nothing but errors")
+    g.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="also print each stage's seconds")
 
 
@@ -158,8 +161,7 @@ def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
         epilog="examples:\n" + "\n".join(examples),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"stressgeo {__version__}")
-    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                   help="show the traceback of an error")
+    _common(p)
     sub = p.add_subparsers(dest="command", required=True)
     r = _sub(sub, "run", "run a case file and write its report")
     r.add_argument("case", help="the case file (TOML)")
@@ -201,7 +203,11 @@ def main(argv: list[str] | None = None) -> int:
               "pip install -e .)", file=sys.stderr)
         return 2
     args = build_parser(commands).parse_args(argv)
-    args.debug = getattr(args, "debug", False)
+    for flag in ("debug", "quiet", "verbose"):
+        setattr(args, flag, getattr(args, flag, False))
+    if args.quiet and args.verbose:
+        print("error: --quiet and --verbose exclude each other", file=sys.stderr)
+        return 2
     try:
         return args.func(args)
     except StressgeoError as exc:
