@@ -3,6 +3,7 @@ distribution by the README's test command, is discovered through the entry-point
 used from a case file."""
 
 import json
+import tomllib
 from importlib.metadata import PackageNotFoundError, distribution
 
 import numpy as np
@@ -25,8 +26,11 @@ def test_example_plugin_is_installed_as_its_own_distribution():
                     "(the README's test command does)")
     groups = {ep.group for ep in dist.entry_points}
     assert "stressgeo" in groups
-    entry = default_registry().entries["fabric"]["principal"]
-    assert entry.distribution.startswith("stressgeo-example-plugin ")
+    assert [ep.name for ep in dist.entry_points if ep.group == "stressgeo"] == ["example"]
+    entries = default_registry().entries
+    for kind, name in (("fabric", "principal"), ("packing", "lattice"),
+                       ("backend", "richardson")):
+        assert entries[kind][name].distribution.startswith("stressgeo-example-plugin "), name
 
 
 def test_example_case_runs_and_reproduces_uniform_stress(tmp_path):
@@ -50,3 +54,31 @@ def test_example_plugin_params_are_validated_with_the_case():
     case["fabric"] = {"estimator": "principal", "major": 1.0, "minr": 0.5}
     with pytest.raises(CaseError, match=r"\[fabric\] minr: unknown key"):
         load_case(case)
+
+
+def test_lattice_source_gives_the_lattice_counts(tmp_path):
+    """nx disks in each of ny rows: nx-1 contacts along a row, 2 nx - 1 between two rows,
+    and every bounded face a triangle (2 (nx-1)(ny-1) of them)."""
+    res = run_case(EXAMPLE / "lattice.toml", out=tmp_path)
+    assert res.ok, res.error
+    net = json.loads((tmp_path / "report.json").read_text())["network"]
+    nx, ny = 30, 20
+    assert net["N"] == nx * ny
+    assert net["N_C"] == ny * (nx - 1) + (ny - 1) * (2 * nx - 1)
+    assert net["N_L"] == 2 * (nx - 1) * (ny - 1)
+    assert net["loop_size_histogram"] == {"3": net["N_L"]}
+
+
+def test_richardson_backend_beats_its_base_on_the_fine_grid(tmp_path):
+    """fd's stress error shrinks by about 4 when h halves; the extrapolation removes the h^2
+    term, so its stress error is well below the fine solve's alone (ψ is the fine one's)."""
+    case = load_case(EXAMPLE / "richardson.toml")
+    res = run_case(case, out=tmp_path / "r")
+    assert res.ok, res.error
+    raw = tomllib.loads((EXAMPLE / "richardson.toml").read_text())
+    raw["solver"] = {"backend": "fd", "h": 0.05}
+    raw["output"] = {"dir": str(tmp_path / "fd"), "formats": ["json"]}
+    fine = run_case(load_case(raw), out=tmp_path / "fd")
+    assert fine.ok, fine.error
+    assert res.errors["psi_l2_rel"] == pytest.approx(fine.errors["psi_l2_rel"], rel=1e-9)
+    assert res.errors["sigma_l2_rel"] < fine.errors["sigma_l2_rel"] / 3

@@ -1,61 +1,36 @@
-"""An example third-party stressgeo plugin: fabric estimator ``principal``.
+"""An example third-party stressgeo plugin: one component of three kinds.
 
-A homogeneous fabric given the way experimenters describe anisotropy: its two principal
-values and the angle of the major axis. It shows the whole plugin contract: a Params schema
-(validated with the case file, errors name the key), a FabricField, and a hook returning the
-component class.
+- fabric estimator ``principal`` (:mod:`.fabric`): a homogeneous fabric from its principal
+  values and the angle of the major axis;
+- packing source ``lattice`` (:mod:`.lattice`): a triangular lattice of equal disks, every
+  touching pair a contact;
+- backend ``richardson`` (:mod:`.richardson`): two solves of another backend, at h and h/2,
+  combined by Richardson extrapolation.
+
+The module's hooks return the component classes; the distribution's one entry point (group
+``stressgeo``) names this module. docs/plugins/ in the stressgeo repository describes each
+kind's contract; this package is the tested example of three of them.
 """
 
 from __future__ import annotations
 
-import math
+from workbench import hookimpl
 
-import numpy as np
-from pydantic import Field, model_validator
-
-from workbench import FabricEstimator, FabricField, FabricSample, Params, hookimpl
-
-
-class PrincipalParams(Params):
-    major: float = Field(gt=0, description="largest principal value of F")
-    minor: float = Field(description="smallest principal value of F")
-    angle: float = Field(default=0.0, description="angle of the major axis from x, degrees")
-
-    @model_validator(mode="after")
-    def _ordered(self):
-        if self.minor > self.major:
-            raise ValueError(f"minor = {self.minor} must not exceed major = {self.major}")
-        return self
-
-
-class HomogeneousFabric(FabricField):
-    """F = R diag(major, minor) Rᵀ everywhere; its derivatives vanish."""
-
-    def __init__(self, major: float, minor: float, angle_deg: float):
-        a = math.radians(angle_deg)
-        R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
-        self.tensor = R @ np.diag([major, minor]) @ R.T
-
-    def evaluate(self, points: np.ndarray) -> FabricSample:
-        n = len(points)
-        return FabricSample(np.broadcast_to(self.tensor, (n, 2, 2)).copy(), np.zeros((n, 2)),
-                            np.zeros((n, 2, 2)))
-
-    def symbolic(self):
-        import sympy as sp
-
-        return sp.Matrix(self.tensor.tolist())
-
-
-class PrincipalEstimator(FabricEstimator):
-    name = "principal"
-    description = "homogeneous fabric from principal values and major-axis angle (example)"
-    Params = PrincipalParams
-
-    def estimate(self, params: PrincipalParams, context) -> HomogeneousFabric:
-        return HomogeneousFabric(params.major, params.minor, params.angle)
+from .fabric import PrincipalEstimator
+from .lattice import LatticeSource
+from .richardson import RichardsonBackend
 
 
 @hookimpl
 def stressgeo_fabric_estimators():
     return [PrincipalEstimator]
+
+
+@hookimpl
+def stressgeo_packing_sources():
+    return [LatticeSource]
+
+
+@hookimpl
+def stressgeo_backends():
+    return [RichardsonBackend]
