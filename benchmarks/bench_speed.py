@@ -12,10 +12,7 @@ Prints
    (both orders: mfem's error evaluation, outside the solve, is itself a second or so).
 
 4. reuse inside the solve: the fd factorisation when only the loads change (same process),
-   the mfem mesh when only the loads change (a new process, the mesh read from disk), and
-   what the on-disk factorisation store (off unless STRESSGEO_FACTOR_DISK_SECONDS is set)
-   gives: factorising again against writing L, U and the permutations to the stage cache,
-   reading them back and solving by sparse triangular substitution.
+   the mfem mesh when only the loads change (a new process, the mesh read from disk).
 
 The whole-process runs remove PYTHONDONTWRITEBYTECODE from their environment, so that, as in
 a plain Python, the warm-up run leaves the project's bytecode cached (without it every run
@@ -197,62 +194,6 @@ def mesh_reuse() -> dict:
     return {"mesh_s": [rows[0][0], rows[1][0]], "from_disk": rows[1][1]}
 
 
-def factor_storage(hs=(0.02, 0.01, 0.007)) -> list[dict]:
-    """Per fd grid of aniso-mms: seconds to factorise, to write the factors to a stage cache
-    on disk (what ``STRESSGEO_FACTOR_DISK_SECONDS`` turns on) and to read them back and
-    solve by sparse triangular substitution, and the entry's size."""
-    import numpy as np
-    import scipy.sparse.linalg as spla
-    from stressgeo_plugins.backends import fd
-
-    from workbench import load_case
-    from workbench.continuum.problem import Problem
-    from workbench.run import stages
-    from workbench.run.runner import Runner
-    from workbench.services.cache import DiskCache
-    from workbench.services.factors import StoredFactors
-
-    case = load_case(ROOT / "cases" / "aniso-mms.toml")
-    r = Runner(case, cache=False)
-    dom = case.domain()
-    fab = stages.estimate_fabric(case, r.registry, r.context)
-    problem = Problem(dom, fab, r.loads.boundary(dom), *stages.problem_parts(r.loads, dom, fab))
-    rows = []
-    seen = {}
-
-    def spy(A, **kw):
-        seen["A"] = A
-        return spla.splu(A, **kw)
-
-    with tempfile.TemporaryDirectory() as tmp:
-        disk = DiskCache(Path(tmp))
-        key = "0" * 64
-        for h in hs:
-            orig, fd.splu = fd.splu, spy
-            try:
-                fd.FiniteDifferenceBackend().solve(problem, fd.FDParams(h=h))
-            finally:
-                fd.splu = orig
-            A = seen["A"]
-            b = np.random.default_rng(0).normal(size=A.shape[0])
-            t0 = time.perf_counter()
-            lu = spla.splu(A)
-            x = lu.solve(b)
-            refactor = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            disk.put(key, StoredFactors.of(lu))
-            write = time.perf_counter() - t0
-            size = disk._path(key).stat().st_size
-            t0 = time.perf_counter()
-            z = disk.get(key).solve(b)
-            stored = time.perf_counter() - t0
-            rows.append({"h": h, "unknowns": A.shape[0], "factorise_s": refactor,
-                         "write_s": write, "stored_mb": size / 1e6,
-                         "read_and_substitute_s": stored,
-                         "same": float(np.abs(z - x).max() / np.abs(x).max())})
-    return rows
-
-
 def mms_case_text() -> str:
     text = (ROOT / "cases" / "aniso-mms.toml").read_text()
     text = text.replace('backend = "fd"', 'backend = "BACKEND"')
@@ -294,13 +235,7 @@ def main() -> dict:
     print(f"mfem aniso-mms (h = 0.05, p = 3), then other boundary values in a new process: mesh "
           f"{mr['mesh_s'][0]:.3f} s, then {mr['mesh_s'][1]:.4f} s (from disk: "
           f"{', '.join(mr['from_disk'])})")
-    fs = factor_storage()
-    for row in fs:
-        print(f"fd factors on disk? {row['unknowns']} unknowns: factorise and solve "
-              f"{row['factorise_s']:.3f} s; write L, U, permutations {row['write_s']:.3f} s "
-              f"({row['stored_mb']:.0f} MB), read back and substitute "
-              f"{row['read_and_substitute_s']:.3f} s (relative difference {row['same']:.1e})")
-    out.update(factor_reuse=fr, mesh_reuse=mr, factor_storage=fs)
+    out.update(factor_reuse=fr, mesh_reuse=mr)
     return out
 
 
@@ -332,5 +267,3 @@ def test_speed_claims():
     assert fr["cache"][1] < 0.7 * fr["no_cache"][1]
     mr = r["mesh_reuse"]
     assert "mesh" in mr["from_disk"] and mr["mesh_s"][1] < 0.2 * mr["mesh_s"][0]
-    for row in r["factor_storage"]:
-        assert row["same"] < 1e-8
