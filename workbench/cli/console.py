@@ -9,15 +9,15 @@ import os
 import sys
 
 #: numpy's OpenBLAS keeps its worker threads spinning for 2^28 cycles after start-up and after
-#: every call before they sleep: 0.2 s of a core in the small fd run, 0.75 s in a 7 s mfem run
-#: (measured, README "Speed"). 2^4 cycles lets them sleep at once, with the wall time the same
-#: or shorter. Set only when the user has not set it.
+#: every call before they sleep, a core's worth of CPU that no stage uses; 2^4 cycles lets them
+#: sleep at once, the wall time the same or shorter. Set only when the user has not set it.
 BLAS_SETTINGS = {"OPENBLAS_THREAD_TIMEOUT": "4"}
 
-#: numpy submodules that scipy's array-API layer touches when scipy.sparse is imported (scipy
-#: 1.16-1.17 read every public attribute of numpy) and that no stage uses: numpy.f2py compiles
-#: some hundred regular expressions, numpy.testing loads unittest; 0.085 s of the small fd run.
-#: They are bound as lazy modules, executed on their first use (importlib.util.LazyLoader).
+#: numpy submodules that scipy's array-API layer touches when scipy.sparse is imported (it
+#: reads every public attribute of numpy) and that no stage uses: numpy.f2py compiles some
+#: hundred regular expressions, numpy.testing loads unittest, about a sixth of a small run.
+#: They are bound as lazy modules, executed on their first use (importlib.util.LazyLoader);
+#: where a scipy does not touch them, binding them costs nothing.
 LAZY_MODULES = ("numpy.f2py", "numpy.testing")
 
 
