@@ -83,15 +83,20 @@ def test_rattlers_are_removed_iteratively_and_wall_contacts_count():
     assert np.all(net.degree[net.active] >= 2)
 
 
-def test_crossing_branch_vectors_are_found_and_dropped_or_refused():
-    # a unit square with both diagonals listed as contacts
+def test_crossing_branch_vectors_stay_contacts_but_are_left_out_of_the_loops():
+    # a unit square with both diagonals listed as contacts: all six carry force, so all six
+    # count for z; the loops are the two triangles of the planar subgraph without one diagonal
     c = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     ij = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
-    p = Packing(centers=c, contacts=ij)
+    p = Packing(centers=c, contacts=ij, provenance={"ids": np.array([10, 11, 12, 13])})
     net = build_network(p)
     s = net.summary()
-    assert s["crossings"] == {"found": 1, "dropped": 1, "examples": [[[0, 2], [1, 3]]]}
-    assert net.N_C == 5 and net.N_L == 2 and net.euler_ok
+    assert s["crossings"] == {"found": 1, "dropped": 0, "left_out_of_loops": 1,
+                              "examples": [[[10, 12], [11, 13]]]}
+    assert net.N_C == 6 and net.N_C_loops == 5 and net.N_L == 2 and net.euler_ok
+    assert net.z_mean == 3.0 and sorted(net.loop_z) == [3, 3]
+    assert "1 of 6 contacts are left out of the loops" in s["warnings"][0]
+    assert "Grain ids: (10, 12)" in s["warnings"][0]   # the first of two equal diagonals
     with pytest.raises(PackingError, match="cross"):
         build_network(p, crossings="error")
 
@@ -108,7 +113,8 @@ def test_find_crossings_across_a_periodic_seam():
 def test_contacts_from_geometry_use_the_gap_tolerance():
     c = np.array([[0, 0], [1.01, 0]], float)
     p = Packing(centers=c, radii=np.array([0.5, 0.5]))
-    assert build_network(p, tolerance=0.0, min_contacts=1).N_C == 0
+    with pytest.raises(PackingError, match="no grain carries force: 2 grains, 0 contacts"):
+        build_network(p, tolerance=0.0, min_contacts=1)
     net = build_network(p, tolerance=0.02, min_contacts=1)
     assert net.N_C == 1
     np.testing.assert_allclose(net.contact_points[0], [0.505, 0.0])

@@ -61,7 +61,8 @@ def test_no_two_branch_vectors_cross(made):
         lengths = np.array([p.box[2] - p.box[0], p.box[3] - p.box[1]])
         b = b - lengths * np.round(b / lengths)
     assert find_crossings(c[i], b, i, j, p.periodic_box).shape == (0, 2)
-    assert net.summary()["crossings"] == {"found": 0, "dropped": 0, "examples": []}
+    assert net.summary()["crossings"] == {"found": 0, "dropped": 0, "left_out_of_loops": 0,
+                                          "examples": []}
 
 
 def test_loops_are_the_cells_and_grains_do_not_overlap(made):

@@ -6,7 +6,9 @@ frame ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS`` (or ``ENTRIES``), ``ITEM: BO
 three boundary flags, ``ITEM: ATOMS <columns>`` (or ``ENTRIES``), then the data lines.
 
 Atom frames: positions from ``x y``, else ``xu yu``, else the scaled ``xs ys`` / ``xsu ysu``
-(what ``dump atom`` writes by default), mapped into box units; along a periodic axis every
+(what ``dump atom`` writes by default), mapped into box units, with the matching ``z`` column
+for the planarity check (:mod:`._planar`); a ``mol`` column names each atom's rigid body (a
+clump is one grain, :mod:`workbench.grains.clumps`); along a periodic axis every
 position is wrapped into the box (unwrapped images and atoms a little outside the box between
 re-neighbourings alike). Radii: the ``radius`` column (a ``diameter`` column is halved), else
 one of the options ``radius`` (every atom), ``type_radius`` (per atom type) or ``data_file`` (a
@@ -235,16 +237,24 @@ def pick_frames(frames: list[DumpFrame], frame: int, span: list[int] | None,
     return [(k, frames[k]) for k in range(a, b + 1)]
 
 
-def _positions(data: np.ndarray, fr: DumpFrame, path: Path) -> np.ndarray:
+def _positions(data: np.ndarray, fr: DumpFrame, path: Path
+               ) -> tuple[np.ndarray, np.ndarray | None]:
+    """In-plane positions (N, 2), and the z of each atom (None without a z column)."""
     cols = fr.columns
     (xlo, xhi), (ylo, yhi) = fr.bounds[0], fr.bounds[1]
-    for names, scaled in ((("x", "y"), False), (("xu", "yu"), False), (("xs", "ys"), True),
-                          (("xsu", "ysu"), True)):
+    z = None
+    for names, scaled in ((("x", "y", "z"), False), (("xu", "yu", "zu"), False),
+                          (("xs", "ys", "zs"), True), (("xsu", "ysu", "zsu"), True)):
         if names[0] in cols and names[1] in cols:
             xy = data[:, [cols.index(names[0]), cols.index(names[1])]].copy()
+            if names[2] in cols:
+                z = data[:, cols.index(names[2])].copy()
             if scaled:
                 xy[:, 0] = xlo + xy[:, 0] * (xhi - xlo)
                 xy[:, 1] = ylo + xy[:, 1] * (yhi - ylo)
+                if z is not None and len(fr.bounds) > 2:
+                    zlo, zhi = fr.bounds[2]
+                    z = zlo + z * (zhi - zlo)
             break
     else:
         raise fail(path, "no position columns: expected x y (or xu yu, xs ys, xsu ysu) in "
@@ -252,7 +262,11 @@ def _positions(data: np.ndarray, fr: DumpFrame, path: Path) -> np.ndarray:
     for d, (lo, hi) in enumerate(((xlo, xhi), (ylo, yhi))):
         if fr.flags[d] == "pp" and hi > lo:
             xy[:, d] = lo + np.mod(xy[:, d] - lo, hi - lo)
-    return xy
+    if z is not None and len(fr.flags) > 2 and fr.flags[2] == "pp" and len(fr.bounds) > 2:
+        zlo, zhi = fr.bounds[2]
+        if zhi > zlo:
+            z = zlo + np.mod(z - zlo, zhi - zlo)
+    return xy, z
 
 
 def _radii(data: np.ndarray, fr: DumpFrame, ids: np.ndarray, path: Path, opts: dict
@@ -306,13 +320,17 @@ def read_atom_frame(lines: list[str], fr: DumpFrame, path: Path, opts: dict) -> 
     else:
         ids = np.arange(1, fr.count + 1, dtype=np.int64)
         order = np.arange(fr.count)
-    xy = _positions(data, fr, path)
+    xy, z = _positions(data, fr, path)
     radii = _radii(data, fr, ids, path, opts)
+    mol = None
+    if "mol" in cols:
+        mol = integer_column(data[:, cols.index("mol")], "mol", path, fr.data_start + 1)[order]
     (xlo, xhi), (ylo, yhi) = fr.bounds[0], fr.bounds[1]
     periodic = (fr.flags[0] == "pp", fr.flags[1] == "pp")
     box = (xlo, ylo, xhi, yhi) if xhi > xlo and yhi > ylo else None
     return {"centers": xy[order], "radii": radii[order], "ids": ids[order], "box": box,
-            "periodic": periodic, "timestep": fr.timestep, "line": fr.start + 1}
+            "periodic": periodic, "timestep": fr.timestep, "line": fr.start + 1,
+            "z": None if z is None else z[order], "mol": mol}
 
 
 def read_atoms(path: Path, frame: int, opts: dict, span: list[int] | None = None

@@ -20,6 +20,10 @@ atom pair is kept once (the first entry; newton-off runs list some twice). ``pai
 lists every pair of the neighbour list, touching or not: the network keeps only real contacts
 (:mod:`workbench.grains.contact_filter`) and reports what it dropped.
 
+A ``mol`` column names each atom's rigid body (``fix rigid ... molecule``): pairs inside one
+body are internal, not contacts, and a body is one grain (:mod:`workbench.grains.clumps`).
+The ``z`` column is checked for planarity (a 3D dump is refused, or cut to ``slab``).
+
 Wall contacts (``walls``): a ``dump custom`` of ``id`` and the per-atom array of ``fix
 wall/gran ... contacts`` (LAMMPS manual fix_wall_gran: column 1 the contact flag, 2-4 the force
 the wall exerts, 5-7 the contact point), written as ``f_ID[*]``; see :mod:`._lammps_walls`.
@@ -32,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import Context, PackingSource, Params, hookimpl
+from workbench.grains.clumps import merge_clumps
 from workbench.grains.packing import Packing
 
 from ._lammps_dump import (
@@ -44,6 +49,7 @@ from ._lammps_dump import (
     scan_dump,
 )
 from ._lammps_walls import read_walls
+from ._planar import SlabParams, planar
 from ._text import fail, first_of_pairs, head_lines, integer_column, map_ids, read_lines
 
 
@@ -60,7 +66,7 @@ class LocalColumns(Params):
     ny: str | None = None
 
 
-class DumpParams(Params):
+class DumpParams(SlabParams):
     """What every LAMMPS-style dump source takes: the atom dump, its frames and radii."""
 
     atoms: str
@@ -232,8 +238,21 @@ def load_dump_series(name: str, params, context: Context, pairs_of, walls_of) ->
             p.provenance["contacts_file"] = str(local[0])
         if walls is not None:
             p.provenance["walls_file"] = str(walls[0])
-        out.append(p)
+        if a["mol"] is not None:
+            p.provenance["mol"] = a["mol"]
+        p = planar(p, a["z"], params)
+        if a["mol"] is not None:
+            out.append(merge_clumps(p, bodies(p.provenance.pop("mol"))))
+        else:
+            out.append(p)
     return time_series(out, apath)
+
+
+def bodies(mol: np.ndarray) -> np.ndarray:
+    """Rigid-body id of each atom from LAMMPS' ``mol`` column: molecule ID 0 means no
+    molecule (LAMMPS manual, read_data), so each such atom is a body of its own."""
+    free = mol <= 0
+    return np.where(free, -1 - np.arange(len(mol)), mol)
 
 
 def is_dump(path: Path) -> bool:

@@ -32,9 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench import Context, PackingSource, Params, hookimpl
+from workbench import Context, PackingSource, hookimpl
 from workbench.grains.packing import Packing
 
+from ._planar import SlabParams, planar
 from ._text import (
     fail,
     head_lines,
@@ -155,6 +156,7 @@ def read_data_file(path: Path) -> dict:
         raise fail(path, f"atom {int(ids[j])} has diameter {float(diam[j])!r}; a grain needs a "
                          "positive diameter", linenos[j])
     return {"ids": ids[order], "centers": data[order][:, 4:6], "radii": 0.5 * diam[order],
+            "z": data[order][:, 6],
             "types": data[order][:, 1].astype(np.int64),
             "box": (box[0][0], box[1][0], box[0][1], box[1][1]),
             "title": lines[0].strip()}
@@ -173,7 +175,7 @@ def radii_by_id(path: Path, ids: np.ndarray, dump: Path) -> np.ndarray:
     return data["radii"][pos]
 
 
-class LammpsDataParams(Params):
+class LammpsDataParams(SlabParams):
     data: str
     #: a data file has no boundary flags: which of x, y are periodic
     periodic: list[bool] = [False, False]
@@ -203,9 +205,9 @@ class LammpsDataSource(PackingSource):
             raise fail(path, f"periodic must be two flags [x, y], got {params.periodic}")
         d = read_data_file(path)
         prov = {"file": str(path), "source": self.name, "ids": d["ids"], "title": d["title"]}
-        return Packing(centers=d["centers"], radii=d["radii"], box=d["box"],
-                       periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
-                       mu=params.mu, provenance=prov)
+        return planar(Packing(centers=d["centers"], radii=d["radii"], box=d["box"],
+                              periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
+                              mu=params.mu, provenance=prov), d["z"], params)
 
 
 @hookimpl

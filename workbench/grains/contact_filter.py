@@ -4,9 +4,12 @@ DEM engines list more than contacts: LAMMPS' ``compute pair/local`` loops over t
 list, so a local dump holds every pair within the skin distance, touching or not (zero force,
 positive gap). A listed entry is kept when
 
-* the packing has forces: its force is non-zero (``|F| > force_tolerance``); a kept entry whose
-  grains are apart by more than the gap tolerance is counted under ``gap_with_force`` (kept, and
-  reported as a warning: the force says contact, the geometry says none);
+* the packing has forces: its force is above the noise floor, ``|F| > NOISE_FLOOR`` (1e-12) times
+  the median of the non-zero ``|F|`` (round-off of a rigid constraint or of a pair at touching
+  distance is not a contact; a real contact's force is never 12 orders below the median); a
+  kept entry whose grains are apart by more than the gap tolerance is counted under
+  ``gap_with_force`` (kept, and reported as a warning: the force says contact, the geometry
+  says none: a sticky neck, or a wrong radius);
 * the packing has no forces but radii: the gap ``d - (r_i + r_j)`` is at most
   ``gap_tolerance (r_i + r_j)`` (wall entries: the grain's distance to the wall at most
   ``r (1 + gap_tolerance)``);
@@ -28,6 +31,8 @@ from workbench.grains.packing import Packing
 
 #: relative gap tolerance for listed entries (fraction of the radius sum)
 GAP_TOLERANCE = 1e-3
+#: forces at most this fraction of the median non-zero |F| are noise, not contacts
+NOISE_FLOOR = 1e-12
 
 
 @dataclass(frozen=True)
@@ -55,8 +60,8 @@ class EntryFilter:
         out = []
         if self.gap_with_force:
             out.append(f"{self.gap_with_force} contact entries carry a force although their "
-                       "grains are apart by more than the gap tolerance; they are kept (is the "
-                       "radius right?)")
+                       "grains are apart by more than the gap tolerance; they are kept (a "
+                       "cohesive contact's neck, or a wrong radius?)")
         if self.dropped.get("gap"):
             out.append(f"{self.dropped['gap']} of {self.listed} contact entries without a force "
                        "were dropped for a gap above the tolerance; a list measured from images "
@@ -90,7 +95,7 @@ def entry_gaps(packing: Packing, box: PeriodicBox | None) -> np.ndarray | None:
 
 def real_contacts(packing: Packing, box: PeriodicBox | None, *,
                   gap_tolerance: float = GAP_TOLERANCE,
-                  force_tolerance: float = 0.0) -> tuple[np.ndarray, EntryFilter]:
+                  noise_floor: float = NOISE_FLOOR) -> tuple[np.ndarray, EntryFilter]:
     """Mask of the listed entries that are real contacts, and what was dropped and why."""
     ij = packing.contacts
     m = len(ij)
@@ -99,10 +104,12 @@ def real_contacts(packing: Packing, box: PeriodicBox | None, *,
     gap_with_force = unchecked = 0
     if packing.forces is not None:
         f = np.hypot(packing.forces[:, 0], packing.forces[:, 1])
-        keep = f > force_tolerance
+        median = float(np.median(f[f > 0])) if np.any(f > 0) else 0.0
+        keep = f > noise_floor * median
         dropped["zero_force"] = int((~keep).sum())
-        rule = (f"|F| > {force_tolerance:g}" + (f"; gap ≤ {gap_tolerance:g} (r_i + r_j) "
-                                                 "checked" if gaps is not None else ""))
+        rule = (f"|F| > {noise_floor:g} × median |F| = {noise_floor * median:.3g} (noise "
+                "floor)" + (f"; gap ≤ {gap_tolerance:g} (r_i + r_j) checked"
+                            if gaps is not None else ""))
         if gaps is not None:
             gap_with_force = int((keep & (gaps > gap_tolerance)).sum())
     elif gaps is not None:

@@ -1,18 +1,24 @@
 """The contact network of a packing and its loops (docs/theory.md §2).
 
 From a :class:`~workbench.grains.packing.Packing` this module builds the force-bearing contact
-network: contacts from geometry when the packing lists none, crossing branch vectors found
-and dropped (and reported), rattlers removed iteratively, and the loops (voids) found as the
-bounded faces of the planar contact graph by a half-edge walk sorted by angle. Periodic boxes
-are treated as a torus: branch vectors are minimum images, loops are walked in unwrapped
-coordinates and Euler's formula reads ``N_C = N_L + N_RG``.
+network: contacts from geometry when the packing lists none (else the listed entries that are
+real contacts, :mod:`.contact_filter`), rattlers removed iteratively, and the loops (voids)
+found as the bounded faces of a planar subgraph by a half-edge walk sorted by angle. Contacts
+carry force whatever the geometry: every one is kept for z, the forces and the contact fabric;
+where branch lines cross (sticky grains, large overlaps) or one grain pair touches twice
+(clumps), the loops are built on the planar subgraph of :mod:`.planar_graph` and what it left
+out is reported with the grains' ids. Periodic boxes are treated as a torus: branch vectors are
+minimum images, loops are walked in unwrapped coordinates and Euler's formula reads
+``N_C = N_L + N_RG`` for the loop graph's contacts.
 
 Everything is vectorised: the only Python loops run over rattler-removal rounds and over the
 ``log2(longest face)`` rounds of pointer jumping, each of which advances all half-edges at once.
 
-Conventions (docs/theory.md §2): ``N_C`` counts grain–grain contacts of force-bearing grains (the
-edges of the planar graph; wall contacts are counted separately as ``N_C_wall`` and enter the
-rattler criterion and ``z_mean``), ``N_L`` the bounded faces, ``N_RG`` the force-bearing grains.
+Conventions (docs/theory.md §2): ``N_C`` counts grain–grain contacts of force-bearing grains
+(wall contacts are counted separately as ``N_C_wall`` and enter the rattler criterion and
+``z_mean``), ``N_L`` the bounded faces of the loop graph (its ``N_C_loops`` contacts),
+``N_RG`` the force-bearing grains. A packing in which no grain carries force is refused with
+the counts.
 """
 
 from __future__ import annotations
@@ -22,10 +28,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from workbench.errors import PackingError
-from workbench.geometry.periodic import NeighbourSearch, PeriodicBox, minimum_image
+from workbench.geometry.periodic import NeighbourSearch, minimum_image
 from workbench.grains import contact_filter as cf
 from workbench.grains.chains import chain_sums
 from workbench.grains.packing import Packing, contact_offset
+from workbench.grains.planar_graph import find_crossings, loop_graph
 
 __all__ = ["ContactNetwork", "build_network", "find_crossings"]
 
@@ -61,50 +68,6 @@ def contacts_from_geometry(packing: Packing, tolerance: float) -> tuple[np.ndarr
         out_n.append(np.tile(-wn, (len(g), 1)))
     return (np.concatenate(out_pairs).astype(np.int64), np.concatenate(out_pts),
             np.concatenate(out_n))
-
-
-def find_crossings(p: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray,
-                   box: PeriodicBox | None = None, eps: float = 1e-9) -> np.ndarray:
-    """Pairs (K, 2) of segments ``p + s b`` (0 < s < 1) that cross properly and share no
-    end grain, sorted. Candidates come from a KD-tree on the midpoints: two crossing segments
-    have midpoints closer than the mean of their lengths, so pairs closer than twice the
-    median length are tested, and each of the few longer segments against the midpoints
-    within its own reach; the test is O(M) for short segments."""
-    m = len(p)
-    if m < 2:
-        return np.zeros((0, 2), np.int64)
-    mid = p + 0.5 * b
-    length = np.hypot(b[:, 0], b[:, 1])
-    lmax = float(length.max())
-    q = min(lmax, 2.0 * float(np.median(length)))
-    search = NeighbourSearch(mid, box, lmax)
-    cand = search.pairs(q)
-    long = np.flatnonzero(length > q)
-    if len(long):
-        near = search.ball(mid[long], 0.5 * (length[long] + lmax))
-        c = np.concatenate([np.asarray(n, np.int64) for n in near])
-        a = np.repeat(long, [len(n) for n in near])
-        extra = np.stack([np.minimum(a, c), np.maximum(a, c)], 1)[a != c]
-        cand = np.concatenate([cand, extra])
-    key = np.sort(cand[:, 0] * m + cand[:, 1])
-    key = key[np.concatenate([[True], key[1:] != key[:-1]])] if len(key) else key
-    cand = np.stack([key // m, key % m], 1)
-    if len(cand) == 0:
-        return np.zeros((0, 2), np.int64)
-    a, c = cand[:, 0], cand[:, 1]
-    shared = (i[a] == i[c]) | (i[a] == j[c]) | (j[a] == i[c]) | (j[a] == j[c])
-    a, c = a[~shared], c[~shared]
-    # put segment c in the image nearest to segment a
-    q = mid[a] + minimum_image(mid[c] - mid[a], box) - 0.5 * b[c]
-    r, s = b[a], b[c]
-    qp = q - p[a]
-    den = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
-    ok = np.abs(den) > 1e-300
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / den
-        u = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / den
-    hit = ok & (t > eps) & (t < 1 - eps) & (u > eps) & (u < 1 - eps)
-    return np.stack([a[hit], c[hit]], 1)
 
 
 @dataclass
@@ -143,11 +106,13 @@ class ContactNetwork:
     n_outer_faces: int
     n_noncontractible: int
     crossings_found: np.ndarray   # (K, 2) contact pairs (indices into the input contact list)
-    crossings_dropped: int
+    crossings_dropped: int        # contacts left out of the loop graph for a crossing
     rattler_rounds: int
     boundary_length: float = 0.0   # total length of the faces that are not loops
     loop_sides: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    #: (N_C,) bool: the contact is an edge of the planar loop graph (None: all are)
+    in_loops: np.ndarray | None = None
 
     # ------------------------------------------------------------------ counts
     @property
@@ -167,6 +132,11 @@ class ContactNetwork:
         return len(self.pairs)
 
     @property
+    def N_C_loops(self) -> int:
+        """Contacts of the planar subgraph the loops are the faces of."""
+        return self.N_C if self.in_loops is None else int(self.in_loops.sum())
+
+    @property
     def N_L(self) -> int:
         return len(self.loop_z)
 
@@ -177,15 +147,15 @@ class ContactNetwork:
 
     @property
     def euler_expected(self) -> int:
-        """N_C predicted by Euler's formula: N_L + N_RG - (components) on the plane (one outer
-        face per component); N_L + N_RG on a torus (one spanning component)."""
+        """N_C_loops predicted by Euler's formula: N_L + N_RG - (components) on the plane (one
+        outer face per component); N_L + N_RG on a torus (one spanning component)."""
         if self.periodic:
             return self.N_L + self.N_RG
         return self.N_L + self.N_RG - self.n_components
 
     @property
     def euler_ok(self) -> bool:
-        return self.N_C == self.euler_expected
+        return self.N_C_loops == self.euler_expected
 
     @property
     def z_mean(self) -> float:
@@ -233,7 +203,7 @@ class ContactNetwork:
             "N": self.N, "N_RG": self.N_RG, "x0": float(1.0 - self.N_RG / self.N),
             "N_C": self.N_C, "N_C_wall": int(len(self.wall_pairs)), "N_L": self.N_L,
             "z_mean": self.z_mean, "euler_ok": bool(self.euler_ok),
-            "euler": {"N_C": self.N_C, "expected": self.euler_expected,
+            "euler": {"N_C": self.N_C_loops, "expected": self.euler_expected,
                       "formula": "N_C = N_L + N_RG" if self.periodic
                       else "N_C = N_L + N_RG - components",
                       "components": self.n_components, "outer_faces": self.n_outer_faces,
@@ -241,8 +211,9 @@ class ContactNetwork:
             "loop_size_histogram": {str(int(s)): int(k) for s, k in zip(sizes, counts,
                                                                         strict=True)},
             "crossings": {"found": int(len(self.crossings_found)),
-                          "dropped": int(self.crossings_dropped),
+                          "dropped": 0, "left_out_of_loops": int(self.crossings_dropped),
                           "examples": self.info.get("crossing_examples", [])},
+            "N_C_loops": self.N_C_loops,
             "rattler_rounds": self.rattler_rounds,
             "periodic": list(self.packing.periodic),
             **{k: v for k, v in self.info.items() if k != "crossing_examples"},
@@ -269,6 +240,93 @@ def _remove_rattlers(n: int, i: np.ndarray, j: np.ndarray, wall_grain: np.ndarra
         keep &= active[i] & active[j]
         wkeep &= active[wall_grain]
     return active, keep, wkeep, rounds
+
+
+
+def _distinct_contacts(n: int, gi: np.ndarray, gj: np.ndarray, off: np.ndarray | None,
+                       b: np.ndarray) -> tuple[np.ndarray, int]:
+    """Indices of the distinct contacts (the first of each) and how many entries repeated one:
+    an entry repeats a contact when it names the same grain pair (in either order) and, when
+    contact points are known, the same point (two clumps touching twice are two contacts)."""
+    if len(gi) == 0:
+        return np.zeros(0, np.int64), 0
+    key = np.minimum(gi, gj) * n + np.maximum(gi, gj)
+    cols = [key]
+    if off is not None:        # the contact point relative to the pair's lower grain
+        rel = np.where((gi <= gj)[:, None], off, off - b)
+        blen = np.hypot(b[:, 0], b[:, 1])[:, None]
+        q = np.round(rel / (1e-6 * blen)).astype(np.int64)
+        cols += [q[:, 0], q[:, 1]]
+    _, first = np.unique(np.stack(cols, 1), axis=0, return_index=True)
+    first = np.sort(first)
+    return first, len(gi) - len(first)
+
+
+def _no_force_message(src: str, n: int, listed: int | None, contacts: int, walls: int,
+                      min_contacts: int) -> str:
+    """One message for a packing in which no grain carries force, with the counts."""
+    had = (f"{listed} contact entries listed, {contacts + walls} of them contacts "
+           f"({contacts} between grains, {walls} with walls)" if listed is not None
+           else f"{contacts} contacts between grains and {walls} with walls found from the "
+                "geometry")
+    return (f"{src}: no grain carries force: {n} grains, {had}; no grain keeps "
+            f"{min_contacts} or more contacts once grains with fewer are removed as rattlers. "
+            "Is this frame an insertion or a packing in flight? Pick a frame at rest (frame = "
+            "...), or check the contact rule in the report's network.dropped_entries")
+
+
+def _loops(f: dict, bb: np.ndarray, box) -> dict:
+    """The loops (bounded contractible faces) of the face walk, in CSR form over their
+    half-edges, with t^c_ℓ, z^ℓ, S^ℓ and the orientation of each incidence."""
+    label, nf = f["label"], f["nf"]
+    scale = float(np.median(np.hypot(bb[:, 0], bb[:, 1]))) if len(bb) else 1.0
+    contractible = np.hypot(*f["closure"].T) < 1e-6 * scale * np.maximum(f["size"], 1)
+    bounded = contractible & (f["area"] > 0)
+    # loops: CSR over the half-edges of the bounded faces (grouped by loop; the order inside
+    # a loop is not the walk order, which the fabrics do not need)
+    new_id = -np.ones(nf, np.int64)
+    new_id[bounded] = np.arange(int(bounded.sum()))
+    lab = new_id[label]
+    he = np.nonzero(lab >= 0)[0]
+    he = he[np.argsort(lab[he], kind="stable")]
+    lab_he = lab[he]
+    nl = int(bounded.sum())
+    z = np.bincount(lab_he, minlength=nl)
+    cp = f["cp"][he]
+    centre = np.stack([np.bincount(lab_he, weights=cp[:, k], minlength=nl) for k in range(2)],
+                      1) / np.maximum(z, 1)[:, None]
+    t = cp - centre[lab_he]
+    S = np.zeros((nl, 2, 2))
+    for a in range(2):
+        for d in range(2):
+            S[:, a, d] = np.bincount(lab_he, weights=t[:, a] * t[:, d], minlength=nl)
+    if box is not None:   # wrap loop centres into the box
+        centre = box.wrap(centre)
+    return {"ptr": np.concatenate([[0], np.cumsum(z)]).astype(np.int64),
+            "contact": f["contact"][he], "t": t, "centre": centre, "z": z,
+            "area": f["area"][bounded], "S": S,
+            "n_outer": int(np.sum(contractible & (f["area"] <= 0))),
+            "n_noncontr": int(np.sum(~contractible)),
+            "boundary_length": float(f["perimeter"][~bounded].sum()) if nf else 0.0,
+            "sides": np.where(he % 2 == 0, 1, -1)}
+
+
+def _wall_geometry(packing: Packing, ij: np.ndarray, wall: np.ndarray, pts, nrm):
+    """Contact points and normals (grain towards wall) of the wall contacts."""
+    c = packing.centers
+    wg, wk = ij[wall, 0], -1 - ij[wall, 1]
+    if pts is not None:
+        wpts = pts[wall]
+    else:   # project the centre on the wall line
+        wp = np.array([w.point for w in packing.walls], float).reshape(-1, 2)
+        wn = np.array([w.normal for w in packing.walls], float).reshape(-1, 2)
+        wn = wn / np.hypot(wn[:, 0], wn[:, 1])[:, None] if len(wn) else wn
+        h = np.einsum("kd,kd->k", c[wg] - wp[wk], wn[wk]) if len(wg) else np.zeros(0)
+        wpts = c[wg] - h[:, None] * wn[wk] if len(wg) else np.zeros((0, 2))
+    if nrm is not None:
+        return wpts, nrm[wall]
+    dv = wpts - c[wg]
+    return wpts, dv / np.maximum(np.hypot(dv[:, 0], dv[:, 1]), 1e-300)[:, None]
 
 
 def _faces(n: int, i: np.ndarray, j: np.ndarray, b: np.ndarray, off_i: np.ndarray,
@@ -335,10 +393,11 @@ def build_network(packing: Packing, *, tolerance: float = 1e-6, min_contacts: in
 
     tolerance: gap tolerance for contacts from geometry (fraction of the radius sum), used only
     when the packing lists no contacts. min_contacts: the rattler threshold (2 for frictional
-    grains, docs/theory.md §2). crossings: ``"drop"`` removes the longer branch vector of every
-    crossing pair (reported in the summary), ``"error"`` refuses a non-planar network.
-    gap_tolerance: listed entries that are not real contacts (zero force; without forces, a gap
-    above this fraction of the radius sum) are dropped and counted (:mod:`.contact_filter`).
+    grains, docs/theory.md §2). crossings: ``"drop"`` leaves the longer branch line of every
+    crossing pair out of the loop graph (the contact stays, and is reported), ``"error"``
+    refuses a non-planar network. gap_tolerance: listed entries that are not real contacts
+    (forces below the noise floor; without forces, a gap above this fraction of the radius
+    sum) are dropped and counted (:mod:`.contact_filter`).
     """
     if crossings not in ("drop", "error"):
         raise PackingError(f"crossings must be 'drop' or 'error', got {crossings!r}")
@@ -348,11 +407,13 @@ def build_network(packing: Packing, *, tolerance: float = 1e-6, min_contacts: in
     n = packing.n_grains
     c = packing.centers
     box = packing.periodic_box
+    listed = None
     if packing.contacts is None:
         ij, pts, nrm = contacts_from_geometry(packing, tolerance)
         origin = "geometry"
         entries = {}
     else:
+        listed = len(packing.contacts)
         keep, rule = cf.real_contacts(packing, box, gap_tolerance=gap_tolerance)
         packing = cf.keep_entries(packing, keep)
         entries = {"dropped_entries": cf.dropped_entries(packing, rule)}
@@ -374,94 +435,63 @@ def build_network(packing: Packing, *, tolerance: float = 1e-6, min_contacts: in
         gpts = pts[~wall]
     gn = b / blen[:, None] if nrm is None else nrm[~wall]
     off_i = minimum_image(gpts - c[gi], box)
-    # duplicates (i, j) / (j, i): keep the first
-    key = np.minimum(gi, gj) * n + np.maximum(gi, gj)
-    _, uniq = np.unique(key, return_index=True)
-    uniq = np.sort(uniq)
-    ndup = len(gi) - len(uniq)
-    idx = uniq
-    # crossing branch vectors: the planar face walk needs a planar graph
-    cross = find_crossings(c[gi[idx]], b[idx], gi[idx], gj[idx], box)
-    cross_orig = idx[cross] if len(cross) else np.zeros((0, 2), np.int64)
-    dropped = 0
-    if len(cross):
-        if crossings == "error":
-            a, d = cross_orig[0]
-            raise PackingError(
-                f"{src}: {len(cross)} pairs of branch vectors cross (the contact network is not "
-                f"planar), e.g. contacts ({gi[a]}, {gj[a]}) and ({gi[d]}, {gj[d]})")
-        la, lc = blen[idx[cross[:, 0]]], blen[idx[cross[:, 1]]]
-        worse = np.where(la >= lc, cross[:, 0], cross[:, 1])
-        bad = np.zeros(len(idx), bool)
-        bad[worse] = True
-        dropped = int(bad.sum())
-        idx = idx[~bad]
+    idx, ndup = _distinct_contacts(n, gi, gj, None if pts is None else off_i, b)
+    idx_all = idx
+    # the planar subgraph the loops are the faces of; every contact stays in the network
+    try:
+        lg = loop_graph(c, gi[idx], gj[idx], b[idx], box, crossings)
+    except ValueError as exc:
+        a, d = idx[np.asarray(exc.args[0])]
+        raise PackingError(
+            f"{src}: pairs of branch vectors cross (the contact network is not planar), e.g. "
+            f"contacts ({gi[a]}, {gj[a]}) and ({gi[d]}, {gj[d]})") from None
     wall_grain = ij[wall, 0]
     active, keep, wkeep, rounds = _remove_rattlers(n, gi[idx], gj[idx], wall_grain,
                                                    min_contacts)
+    if not active.any():
+        raise PackingError(_no_force_message(src, n, listed, len(gi), int(wall.sum()),
+                                             min_contacts))
+    in_loops = lg.keep[keep]
     idx = idx[keep]
     i, j, bb = gi[idx], gj[idx], b[idx]
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
               + np.bincount(wall_grain[wkeep], minlength=n))
-    f = _faces(n, i, j, bb, off_i[idx], c)
-    label, nf = f["label"], f["nf"]
-    scale = float(np.median(np.hypot(bb[:, 0], bb[:, 1]))) if len(bb) else 1.0
-    contractible = np.hypot(*f["closure"].T) < 1e-6 * scale * np.maximum(f["size"], 1)
-    bounded = contractible & (f["area"] > 0)
-    n_outer = int(np.sum(contractible & (f["area"] <= 0)))
-    boundary_length = float(f["perimeter"][~bounded].sum()) if nf else 0.0
-    n_noncontr = int(np.sum(~contractible))
-    # loops: CSR over the half-edges of the bounded faces (grouped by loop; the order inside
-    # a loop is not the walk order, which the fabrics do not need)
-    new_id = -np.ones(nf, np.int64)
-    new_id[bounded] = np.arange(int(bounded.sum()))
-    lab = new_id[label]
-    he = np.nonzero(lab >= 0)[0]
-    he = he[np.argsort(lab[he], kind="stable")]
-    lab_he = lab[he]
-    nl = int(bounded.sum())
-    z = np.bincount(lab_he, minlength=nl)
-    cp = f["cp"][he]
-    centre = np.stack([np.bincount(lab_he, weights=cp[:, k], minlength=nl) for k in range(2)],
-                      1) / np.maximum(z, 1)[:, None]
-    t = cp - centre[lab_he]
-    S = np.zeros((nl, 2, 2))
-    for a in range(2):
-        for d in range(2):
-            S[:, a, d] = np.bincount(lab_he, weights=t[:, a] * t[:, d], minlength=nl)
-    ptr = np.concatenate([[0], np.cumsum(z)])
-    if box is not None:   # wrap loop centres and contact points into the box
-        centre, gpts = box.wrap(centre), box.wrap(gpts)
-    wg, wk = ij[wall, 0], -1 - ij[wall, 1]
-    if pts is not None:
-        wpts = pts[wall]
-    else:   # project the centre on the wall line
-        wp = np.array([w.point for w in packing.walls], float).reshape(-1, 2)
-        wn = np.array([w.normal for w in packing.walls], float).reshape(-1, 2)
-        wn = wn / np.hypot(wn[:, 0], wn[:, 1])[:, None] if len(wn) else wn
-        h = np.einsum("kd,kd->k", c[wg] - wp[wk], wn[wk]) if len(wg) else np.zeros(0)
-        wpts = c[wg] - h[:, None] * wn[wk] if len(wg) else np.zeros((0, 2))
-    if nrm is not None:
-        wnrm = nrm[wall]
-    else:
-        dv = wpts - c[wg]
-        wnrm = dv / np.maximum(np.hypot(dv[:, 0], dv[:, 1]), 1e-300)[:, None]
+    li = np.flatnonzero(in_loops)            # loop-graph edge e is contact li[e]
+    loops = _loops(_faces(n, i[li], j[li], bb[li], off_i[idx][li], c), bb[li], box)
+    if box is not None:   # wrap contact points into the box
+        gpts = box.wrap(gpts)
+    wpts, wnrm = _wall_geometry(packing, ij, wall, pts, nrm)
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    comp_graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    comp_graph = coo_matrix((np.ones(len(li)), (i[li], j[li])), shape=(n, n))
     _, comp_label = connected_components(comp_graph, directed=False)
-    n_components = int(len(np.unique(comp_label[active]))) if active.any() else 0
+    n_components = int(len(np.unique(comp_label[active])))
+    ids = packing.provenance.get("ids")
+    name = (lambda k: int(ids[k])) if ids is not None and len(ids) == n else int
+    cross = idx_all[lg.crossings] if len(lg.crossings) else np.zeros((0, 2), np.int64)
+    info = {"contacts_from": origin, "duplicate_contacts": int(ndup), **entries,
+            "crossing_examples": [[[name(gi[a]), name(gj[a])], [name(gi[d]), name(gj[d])]]
+                                  for a, d in cross[:5]]}
+    survivors = np.flatnonzero(keep)
+    n_cross = int(np.isin(survivors, lg.crossing_out).sum())
+    n_rep = int(np.isin(survivors, lg.repeats).sum())
+    out_c = ~in_loops
+    if out_c.any():
+        shown = ", ".join(f"({name(a)}, {name(d)})"
+                          for a, d in zip(i[out_c][:5], j[out_c][:5], strict=True))
+        info["warnings"] = [
+            f"{int(out_c.sum())} of {len(i)} contacts are left out of the loops ({n_cross} "
+            f"whose branch lines cross others', {n_rep} that repeat a grain pair); they are "
+            f"kept for z, the forces and the contact fabric. Grain ids: {shown}"
+            f"{', ...' if out_c.sum() > 5 else ''}"]
     return ContactNetwork(
         packing=packing, active=active, degree=degree, pairs=np.stack([i, j], 1), branch=bb,
         contact_points=gpts[idx], normals=gn[idx],
         wall_pairs=ij[wall][wkeep], wall_points=wpts[wkeep], wall_normals=wnrm[wkeep],
-        loop_ptr=ptr, loop_contacts=f["contact"][he], loop_t=t, loop_centers=centre, loop_z=z,
-        loop_area=f["area"][bounded], loop_sum=S, n_components=n_components,
-        n_outer_faces=n_outer, n_noncontractible=n_noncontr, crossings_found=cross_orig,
-        crossings_dropped=dropped, rattler_rounds=rounds,
-        boundary_length=boundary_length, loop_sides=np.where(he % 2 == 0, 1, -1),
-        info={"contacts_from": origin, "duplicate_contacts": int(ndup),
-              **entries,
-              "crossing_examples": [[[int(gi[a]), int(gj[a])], [int(gi[d]), int(gj[d])]]
-                                    for a, d in cross_orig[:5]]})
+        loop_ptr=loops["ptr"], loop_contacts=li[loops["contact"]], loop_t=loops["t"],
+        loop_centers=loops["centre"], loop_z=loops["z"], loop_area=loops["area"],
+        loop_sum=loops["S"], n_components=n_components, n_outer_faces=loops["n_outer"],
+        n_noncontractible=loops["n_noncontr"], crossings_found=cross, crossings_dropped=n_cross,
+        rattler_rounds=rounds, boundary_length=loops["boundary_length"],
+        loop_sides=loops["sides"], info=info, in_loops=None if in_loops.all() else in_loops)
