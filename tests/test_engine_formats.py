@@ -119,11 +119,13 @@ def test_malformed_yade_files(tmp_path, spheres, inter, match):
         load(YadeSource, tmp_path, spheres="s.txt", **kw)
 
 
-def test_yade_non_planar_packing_is_projected_with_a_warning(tmp_path):
+def test_yade_non_planar_packing_is_refused_or_cut_to_a_slab(tmp_path):
     write(tmp_path, "s.txt", "#format x_y_z_r\n0\t0\t0\t0.5\n1\t0\t2\t0.5\n")
-    p = load(YadeSource, tmp_path, spheres="s.txt")
-    assert p.provenance["warnings"][0].startswith("3D packing projected on the xy plane, but "
-                                                  "it is not planar: the z coordinates span 2")
+    with raises(r"s\.txt: a 3D packing, not read as 2D: grain centres spread over z = 0 \.\. 2 "
+                r"\(4 mean radii"):
+        load(YadeSource, tmp_path, spheres="s.txt")
+    p = load(YadeSource, tmp_path, spheres="s.txt", slab=[-0.1, 0.1])
+    assert p.n_grains == 1 and p.provenance["slab"]["grains_outside"] == 1
     assert p.summary()["warnings"] == p.provenance["warnings"]
 
 
@@ -144,8 +146,9 @@ def test_mercury_empty_and_3d_non_planar(tmp_path):
     row = "{x} {y} {z} 0 0 0 0.5 0 0 0 0 0 0 1\n"
     write(tmp_path, "d.data", "2 0 0 0 0 4 4 4\n" + row.format(x=1, y=1, z=0)
           + row.format(x=2, y=3, z=1.5))
-    p = load(MercurySource, tmp_path, data="d.data", plane="xy")
-    assert "not planar: the z coordinates span 1.5 (3 mean radii)" in p.provenance["warnings"][0]
+    with raises(r"d\.data: a 3D packing, not read as 2D: grain centres spread over z = 0 \.\. "
+                r"1\.5 \(3 mean radii"):
+        load(MercurySource, tmp_path, data="d.data", plane="xy")
 
 
 def test_mercury_restart_file_gives_the_particles():
@@ -158,8 +161,9 @@ def test_mercury_restart_file_gives_the_particles():
 
 
 @pytest.mark.parametrize("text, match", [
-    ("name x\n", r"r\.restart: line 1: expected a MercuryDPM restart file starting with "
-     r"'restart_version'"),
+    ("name x\n", r"r\.restart: line 1: expected a MercuryDPM restart file: its first line "
+     r"starts with 'MercuryDPM <version> name \.\.\.' \(DPMBase::write\) or, in older files, "
+     r"'restart_version <n>'"),
     ("restart_version 1.0\nxMin 0 xMax 1 yMin 0 yMax 1 zMin 0 zMax 1\n",
      r"r\.restart: line 2: no 'Particles N' section"),
     ("restart_version 1.0\nxMin 0 xMax 1 yMin 0 yMax 1 zMin 0 zMax 1\nParticles two\n",

@@ -9,9 +9,9 @@ reads formats 8 and 14 back)::
                                                      species
 
 A 2D file gives the two in-plane coordinates directly (older MercuryDPM versions called them
-x, z); a 3D file is projected on ``plane`` (``xy`` or ``xz``; ``auto`` takes x–z when every y
-is equal and z is not), with a warning in the report when the packing is not planar (its
-out-of-plane coordinate spreads more than a tenth of the mean radius). A time step may hold no
+x, z); a 3D file is read on ``plane`` (``xy`` or ``xz``; ``auto`` takes x–z when every y is
+equal and z is not) through the one planarity check (:mod:`._planar`): a 3D packing is refused
+with its out-of-plane spread, or cut to ``slab``. A time step may hold no
 particle (``N = 0``: insertion runs start empty); such steps are skipped and ``frame`` counts
 the non-empty ones. Grain k is the k-th particle line, which is MercuryDPM's particle index.
 
@@ -30,7 +30,11 @@ long-standing quirk marked as such in that source): ``n`` points from
 the particle towards the wall and the force on the particle is ``-(fn n + ft t)``. This
 importer keeps each pair once (its first row), stores normals from ``i`` towards ``j`` as the
 Packing does, forces on ``i``, and makes one Wall per wall index seen (renumbered 0, 1, ...
-in order of MercuryDPM index), placed at the mean contact point with the mean inward normal.
+in order of MercuryDPM index). With ``restart`` (the run's ``.restart`` file; by default
+``<data stem>.restart`` when it exists) each wall is the restart's InfiniteWall of that index,
+at its exact position; without it a wall is placed at its contacts' mean contact point with
+their mean inward normal, which MercuryDPM puts in the middle of the overlap (so about half an
+overlap inside the true wall: the report says which).
 The in-plane components of the 3-vectors are (x, y) or (x, z): with ``plane = "auto"`` x–z is
 taken when the y components of all normals are zero and the z components are not.
 
@@ -44,9 +48,10 @@ from typing import Literal
 
 import numpy as np
 
-from workbench import Context, PackingSource, Params, hookimpl
+from workbench import Context, PackingSource, hookimpl
 from workbench.grains.packing import Packing, Wall
 
+from ._planar import SlabParams, planar
 from ._text import (
     fail,
     first_of_pairs,
@@ -66,11 +71,13 @@ FSTAT = ("time", "i", "j", "cx", "cy", "cz", "delta", "deltat", "fn", "ft", "nx"
 _HEADERS = {6: "N time xmin ymin xmax ymax", 8: "N time xmin ymin zmin xmax ymax zmax"}
 
 
-class MercuryParams(Params):
+class MercuryParams(SlabParams):
     data: str
     fstat: str | None = None
     #: when fstat is not given, use <data stem>.fstat beside the .data file if it exists
     find_fstat: bool = True
+    #: the run's .restart file, for the exact walls (default: <data stem>.restart if it exists)
+    restart: str | None = None
     frame: int = -1
     plane: Literal["auto", "xy", "xz"] = "auto"
     periodic: list[bool] = [False, False]
@@ -161,18 +168,6 @@ def scan_fstat(lines: list[str], path: Path) -> list[tuple[float, int, list[int]
     return blocks
 
 
-def _planarity(out: np.ndarray, radii: np.ndarray, plane: str) -> list[str]:
-    """A warning when a 3D packing projected on ``plane`` is not planar: its out-of-plane
-    coordinate spreads more than a tenth of the mean radius."""
-    spread = float(out.max() - out.min())
-    if spread <= 0.1 * float(radii.mean()):
-        return []
-    axis = {"xz": "y", "yz": "x"}.get(plane, "z")
-    return [f"3D packing projected on the {plane} plane, but it is not planar: the {axis} "
-            f"coordinates span {spread:.4g} ({spread / radii.mean():.3g} mean radii); contacts "
-            "between grains at different depths overlap in projection"]
-
-
 class MercurySource(PackingSource):
     """MercuryDPM .data and .fstat files."""
 
@@ -221,6 +216,7 @@ class MercurySource(PackingSource):
             fst = self._read_fstat(fpath, time, count)
         plane = params.plane
         warnings: list[str] = []
+        out = np.zeros(count)            # a 2D file is planar by construction
         if dim == 2:
             centers = data[:, :2]
             box = (boxv[0], boxv[1], boxv[2], boxv[3])
@@ -234,7 +230,7 @@ class MercurySource(PackingSource):
                 plane = "xz" if flat_y else "xy"
             c = 2 if plane == "xz" else 1
             centers = data[:, [0, c]]
-            warnings += _planarity(data[:, 3 - c], data[:, 6], plane)
+            out = data[:, 3 - c]
             box = (boxv[0], boxv[c], boxv[3], boxv[3 + c])
             radii = data[:, 6]
         if not (box[2] > box[0] and box[3] > box[1]):
@@ -245,11 +241,17 @@ class MercurySource(PackingSource):
         fields: dict = {}
         walls: tuple[Wall, ...] = ()
         if fst is not None:
-            fields, walls = self._contacts(fst, plane, fpath)
+            if params.restart is not None:
+                rpath = context.resolve(params.restart)
+            else:
+                rpath = dpath.with_suffix(".restart")
+                rpath = rpath if rpath.is_file() else None
+            fields, walls = self._contacts(fst, plane, fpath, rpath, prov)
             prov["contacts_file"] = str(fpath)
         periodic = (bool(params.periodic[0]), bool(params.periodic[1]))
-        return Packing(centers=centers, radii=radii, box=box, periodic=periodic, walls=walls,
-                       mu=params.mu, provenance=prov, **fields)
+        return planar(Packing(centers=centers, radii=radii, box=box, periodic=periodic,
+                              walls=walls, mu=params.mu, provenance=prov, **fields), out, params,
+                      "xyz"[3 - (2 if plane == "xz" else 1)])
 
     @staticmethod
     def _read_fstat(fpath: Path, time: float, count: int) -> np.ndarray:
@@ -289,7 +291,8 @@ class MercurySource(PackingSource):
         return block
 
     @staticmethod
-    def _contacts(fst: np.ndarray, plane: str, fpath: Path) -> tuple[dict, tuple[Wall, ...]]:
+    def _contacts(fst: np.ndarray, plane: str, fpath: Path, rpath: Path | None, prov: dict
+                  ) -> tuple[dict, tuple[Wall, ...]]:
         c2 = 5 if plane == "xz" else 4          # column of the second in-plane component
         ij = fst[:, 1:3].astype(np.int64)
         keep = first_of_pairs(ij)
@@ -302,10 +305,25 @@ class MercurySource(PackingSource):
         normals = np.where(wall[:, None], n, -n)
         points = fst[:, [3, c2]]
         walls: list[Wall] = []
+        exact = None
+        if wall.any() and rpath is not None:
+            from ._restart_format import read_restart
+            from .mercury_restart import restart_walls
+
+            r = read_restart(rpath)
+            rw, index, _ = restart_walls(r, 2 if plane == "xz" else 1, rpath)
+            exact = (rw, index)
+            prov["walls_file"] = str(rpath)
         if wall.any():
             merc = np.unique(-1 - ij[wall, 1])
             remap = {int(w): k for k, w in enumerate(merc)}
             for w in merc:
+                if exact is not None:
+                    if int(w) not in exact[1]:
+                        raise fail(fpath, f"a contact names wall {int(w)}, which is not a plane "
+                                          f"wall of {rpath.name} (it has {len(r.walls)} walls)")
+                    walls.append(exact[0][exact[1][int(w)]])
+                    continue
                 sel = wall & (ij[:, 1] == -1 - w)
                 inward = -normals[sel].mean(axis=0)
                 norm = float(np.hypot(*inward))
@@ -317,6 +335,9 @@ class MercurySource(PackingSource):
                                   (float(inward[0] / norm), float(inward[1] / norm))))
             ij = ij.copy()
             ij[wall, 1] = -1 - np.array([remap[int(-1 - v)] for v in ij[wall, 1]])
+            prov["walls_from"] = (f"the wall definitions of {rpath.name}" if exact is not None
+                                  else "the mean contact point of each wall's contacts (give "
+                                       "restart = ... for the exact walls)")
         nn = np.hypot(normals[:, 0], normals[:, 1])
         if np.any(nn == 0):
             raise fail(fpath, "a contact has a zero in-plane normal; is plane right "

@@ -1,16 +1,26 @@
-"""Packing source ``mercury-restart``: the particles of a MercuryDPM ``.restart`` file.
+"""Packing source ``mercury-restart``: a MercuryDPM ``.restart`` file, with its walls, periodic
+and Lees–Edwards boundaries and interactions.
 
-MercuryDPM's Kernel writes a restart file with ``DPMBase::write``: a line ``restart_version
-...``, the file settings, ``xMin .. xMax .. yMin .. yMax .. zMin .. zMax ..``, ``timeStep ..
-time .. ntimeSteps .. timeMax ..``, ``systemDimensions .. particleDimensions .. gravity ..``,
-then the handlers (``Species N``, ``Walls N``, ``Boundaries N``, ``Particles N``, ...), each
-object on one line of keyword-value pairs. A particle line (``BaseInteractable::write`` then
-``BaseParticle::write``) reads ``<Type> id <id> indSpecies <s> position x y z orientation ...
-velocity ... force ... torque ... radius <r> invMass ...``. This importer reads the
-``Particles`` section (position, radius; grain k is the k-th particle line) and the box; a 3D
-run is projected on ``plane`` with a warning when it is not planar (as the ``mercury`` source
-does). Walls and contacts are not read from a restart file: contacts come from geometry.
-MercuryDPM was not run here; the test files follow the Kernel source.
+Every layout MercuryDPM has written is read (:mod:`._restart_format`): today's ``MercuryDPM
+<version> name ...`` header (``DPMBase::write``), ``restart_version 1``, and the old
+``restart_version 2``/``3`` layout of numeric particle rows. Grains are the ``Particles``
+(grain k is the k-th particle line; its id the particle's ``id``); walls are the
+``InfiniteWall`` definitions at their exact positions (the outward normal of MercuryDPM, the
+rotation of (1, 0, 0) by the orientation quaternion, becomes the inward normal of the Packing);
+walls parallel to the plane (the faces of a 2D run's slab) are not walls of the 2D packing.
+``PeriodicBoundary`` and ``LeesEdwardsBoundary`` make their axes periodic. Contacts and the
+forces on P come from the ``Interactions`` (``particleIds P I`` / ``particleWallIds P W``),
+the contact points from ``contactPoint`` when written; a file that lists no interactions
+(``Interactions 0``, or none at all) gets its contacts from geometry, which the report says.
+
+Lees–Edwards: the image across the top of the cell is shifted by ``shift`` along x, so the
+cell is the torus of the lattice (L_x, 0), (δ, L_y) with δ the shift modulo L_x. It is read on
+an ordinary torus by the affine map x' = x − γ (y − down), γ = δ / L_y, applied to centres and
+contact points, which makes the lattice (L_x, 0), (0, L_y) and keeps every contact across the
+top where it is; the report says γ. A cell sheared by more than ``MAX_LE_SHEAR`` is refused:
+its branch vectors would be distorted by more than that.
+
+The out-of-plane coordinate goes through the one planarity check (:mod:`._planar`).
 """
 
 from __future__ import annotations
@@ -20,77 +30,68 @@ from typing import Literal
 
 import numpy as np
 
-from workbench import Context, PackingSource, Params, hookimpl
-from workbench.grains.packing import Packing
+from workbench import Context, PackingSource, hookimpl
+from workbench.grains.packing import Packing, Wall
 
-from ._text import fail, head_lines, is_integer, is_number, read_lines
-from .mercury import _planarity
+from ._planar import SlabParams, planar
+from ._restart_format import Restart, layout_of, read_restart
+from ._text import fail, first_of_pairs, head_lines
+
+#: largest Lees-Edwards shear γ = δ / L_y read by the affine map (else refused)
+MAX_LE_SHEAR = 0.02
 
 
-class MercuryRestartParams(Params):
+class MercuryRestartParams(SlabParams):
     restart: str
     plane: Literal["xy", "xz"] = "xy"
-    periodic: list[bool] = [False, False]
+    #: periodic x, y; default: the restart's own periodic and Lees-Edwards boundaries
+    periodic: list[bool] | None = None
     mu: float | None = None
 
 
-def _value(toks: list[str], key: str, n: int, path: Path, line: int, what: str) -> list[float]:
-    """The n numbers after ``key`` in a keyword-value line."""
-    if key not in toks:
-        raise fail(path, f"{what} has no '{key}' entry, expected '{key}' followed by {n} "
-                         f"number{'s' if n > 1 else ''}", line)
-    k = toks.index(key)
-    vals = toks[k + 1:k + 1 + n]
-    if len(vals) != n or not all(map(is_number, vals)):
-        raise fail(path, f"expected {n} number{'s' if n > 1 else ''} after '{key}' in this "
-                         f"{what}, found {' '.join(vals) or 'nothing'!r}", line)
-    return [float(v) for v in vals]
+def restart_walls(r: Restart, c: int, path: Path) -> tuple[list[Wall], dict[int, int], list]:
+    """The restart's plane walls in the plane of axes (0, c): Walls, MercuryDPM wall index →
+    Wall index, and the names of walls parallel to the plane (left out)."""
+    walls, index, parallel = [], {}, []
+    for k, w in enumerate(r.walls):
+        n_in = np.array([w.normal[0], w.normal[c]])
+        out = w.normal[3 - c]
+        if np.hypot(*n_in) < 1e-9:
+            parallel.append(w.name)
+            continue
+        if abs(out) > 1e-9:
+            raise fail(path, f"wall {w.name} is tilted out of the {'xyz'[0]}{'xyz'[c]} plane "
+                             f"(normal {w.normal.round(6).tolist()}); only walls normal to "
+                             "the plane are read")
+        n_in = n_in / np.hypot(*n_in)
+        index[k] = len(walls)
+        walls.append(Wall(w.name, (float(w.point[0]), float(w.point[c])),
+                          (float(-n_in[0]), float(-n_in[1]))))
+    return walls, index, parallel
 
 
-def read_restart(path: Path) -> dict:
-    lines = read_lines(path)
-    first = next((k for k, ln in enumerate(lines) if ln.strip()), None)
-    if first is None or not lines[first].split()[0] == "restart_version":
-        raise fail(path, "expected a MercuryDPM restart file starting with 'restart_version'",
-                   1 if first is None else first + 1)
-    box = time = dims = None
-    for k, ln in enumerate(lines):
-        toks = ln.split()
-        if toks[:1] == ["xMin"]:
-            v = {key: _value(toks, key, 1, path, k + 1, "domain line")[0]
-                 for key in ("xMin", "xMax", "yMin", "yMax", "zMin", "zMax")}
-            box = v
-        elif toks[:1] == ["timeStep"]:
-            time = _value(toks, "time", 1, path, k + 1, "time line")[0]
-        elif toks[:1] == ["systemDimensions"]:
-            dims = int(_value(toks, "systemDimensions", 1, path, k + 1, "dimensions line")[0])
-        elif toks[:1] == ["Particles"]:
-            if len(toks) != 2 or not is_integer(toks[1]) or int(toks[1]) < 0:
-                raise fail(path, "expected 'Particles N' with N the number of particle lines",
-                           k + 1)
-            start, count = k + 1, int(toks[1])
-            break
-    else:
-        raise fail(path, "no 'Particles N' section (the particle handler's lines)", len(lines))
-    if box is None:
-        raise fail(path, "no 'xMin .. xMax .. yMin .. yMax .. zMin .. zMax ..' line before the "
-                         "particles", start)
-    rows = [(j + 1, lines[j].split()) for j in range(start, len(lines)) if lines[j].strip()]
-    rows = rows[:count]
-    if len(rows) < count:
-        raise fail(path, f"file ends after {len(rows)} particle lines, but 'Particles "
-                         f"{count}' declares {count}", len(lines))
-    if count == 0:
-        raise fail(path, "the restart file has no particles ('Particles 0')", start)
-    pos = np.array([_value(t, "position", 3, path, j, "particle line") for j, t in rows])
-    rad = np.array([_value(t, "radius", 1, path, j, "particle line")[0] for j, t in rows])
-    return {"positions": pos, "radii": rad, "box": box, "time": time, "dims": dims or 3,
-            "line": rows[0][0]}
+def lees_edwards_shear(r: Restart, path: Path) -> float:
+    """γ = δ / L_y of the Lees-Edwards cell (0 without one); refuses a shear too large."""
+    le = r.lees_edwards
+    if le is None:
+        return 0.0
+    lx, ly = le["right"] - le["left"], le["up"] - le["down"]
+    delta = float(np.mod(le["shift"] + 0.5 * lx, lx) - 0.5 * lx)
+    gamma = delta / ly
+    if abs(gamma) > MAX_LE_SHEAR:
+        raise fail(path, f"the Lees-Edwards cell is sheared: its shift {le['shift']:g} leaves "
+                         f"an offset δ = {delta:.6g} across the top (modulo the width "
+                         f"{lx:g}), a shear γ = δ / L_y = {gamma:.4g}, more than the "
+                         f"{MAX_LE_SHEAR:g} read as an affine map onto an unsheared torus; "
+                         "write the restart at a time when the shift is a multiple of the "
+                         "width", le["line"])
+    return gamma
 
 
 class MercuryRestartSource(PackingSource):
     name = "mercury-restart"
-    description = "MercuryDPM .restart file (particles and box; contacts from geometry)"
+    description = ("MercuryDPM .restart file (particles, walls, periodic and Lees-Edwards "
+                   "boundaries, interactions)")
     Params = MercuryRestartParams
     file_key = "restart"
     contacts_key = None
@@ -99,26 +100,102 @@ class MercuryRestartSource(PackingSource):
     @classmethod
     def can_open(cls, path: Path) -> bool:
         lines = [ln for ln in head_lines(path, 5) if ln.strip()]
-        return bool(lines) and lines[0].split()[0] == "restart_version"
+        return bool(lines) and layout_of(lines[0]) is not None
 
     def load(self, params: MercuryRestartParams, context: Context) -> Packing:
         path = context.resolve(params.restart)
-        if len(params.periodic) != 2:
+        if params.periodic is not None and len(params.periodic) != 2:
             raise fail(path, f"periodic must be two flags [x, y], got {params.periodic}")
-        d = read_restart(path)
-        b = d["box"]
-        c = 2 if (params.plane == "xz") else 1
-        warnings = [] if d["dims"] == 2 else _planarity(d["positions"][:, 3 - c], d["radii"],
-                                                        params.plane)
+        r = read_restart(path)
+        c = 2 if params.plane == "xz" else 1
+        if r.other_walls:
+            raise fail(path, "only plane walls (InfiniteWall) are read; this restart also has "
+                             f"{', '.join(r.other_walls[:3])}")
+        walls, wall_index, parallel = restart_walls(r, c, path)
+        b = r.box
         ax = "xyz"[c]
-        box = (b["xMin"], b[f"{ax}Min"], b["xMax"], b[f"{ax}Max"])
-        if not (box[2] > box[0] and box[3] > box[1]):
-            box = None
-        prov = {"file": str(path), "source": self.name, "time": d["time"], "plane": params.plane,
-                "ids": np.arange(len(d["radii"])), "warnings": warnings}
-        return Packing(centers=d["positions"][:, [0, c]], radii=d["radii"], box=box,
-                       periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
-                       mu=params.mu, provenance=prov)
+        box = [b["xMin"], b[f"{ax}Min"], b["xMax"], b[f"{ax}Max"]]
+        for d, axis in ((0, 0), (1, c)):
+            if axis in r.periodic:
+                box[d], box[d + 2] = r.periodic[axis]
+        periodic = (tuple(bool(v) for v in params.periodic) if params.periodic is not None
+                    else (0 in r.periodic, c in r.periodic))
+        gamma = lees_edwards_shear(r, path) if c == 1 else 0.0
+        centers = r.positions[:, [0, c]].copy()
+        prov = {"file": str(path), "source": self.name, "time": r.time, "plane": params.plane,
+                "format": f"MercuryDPM restart ({r.layout}, version {r.version})",
+                "ids": r.particle_ids, "warnings": []}
+        if parallel:
+            prov["walls_parallel_to_plane"] = parallel
+        fields = self._interactions(r, c, wall_index, path, prov)
+        if gamma:
+            y0 = r.lees_edwards["down"]
+            centers[:, 0] -= gamma * (centers[:, 1] - y0)
+            if fields.get("contact_points") is not None:
+                cp = fields["contact_points"]
+                cp[:, 0] -= gamma * (cp[:, 1] - y0)
+            centers[:, 0] = box[0] + np.mod(centers[:, 0] - box[0], box[2] - box[0])
+            prov["lees_edwards"] = {"shift": r.lees_edwards["shift"], "shear": gamma}
+            prov["warnings"].append(
+                f"Lees-Edwards cell with shift {r.lees_edwards['shift']:g}: read on an "
+                f"unsheared torus by the affine map x' = x - γ (y - {y0:g}), γ = {gamma:.4g}; "
+                f"branch vectors are distorted by at most that fraction")
+        elif r.lees_edwards is not None:
+            prov["lees_edwards"] = {"shift": r.lees_edwards["shift"], "shear": 0.0}
+        okbox = box[2] > box[0] and box[3] > box[1]
+        if any(periodic) and not okbox:
+            raise fail(path, "periodic boundaries need a box with max > min")
+        packing = Packing(centers=centers, radii=r.radii, box=tuple(box) if okbox else None,
+                          periodic=periodic, walls=tuple(walls), mu=params.mu,
+                          provenance=prov, **fields)
+        return planar(packing, r.positions[:, 3 - c], params, "xyz"[3 - c])
+
+    @staticmethod
+    def _interactions(r: Restart, c: int, wall_index: dict[int, int], path: Path,
+                      prov: dict) -> dict:
+        if r.kinds is None or len(r.kinds) == 0:
+            prov["contacts_from"] = "geometry: the restart lists no interactions"
+            return {}
+        order = np.argsort(r.particle_ids)
+        known = r.particle_ids[order]
+
+        def index(ids: np.ndarray, lines: np.ndarray) -> np.ndarray:
+            pos = np.minimum(np.searchsorted(known, ids), len(known) - 1)
+            bad = known[pos] != ids
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise fail(path, f"interaction names particle {int(ids[k])}, which is not in "
+                                 "the Particles section", int(lines[k]))
+            return order[pos]
+
+        lines = r.interaction_lines
+        pw = r.kinds == 1
+        wid = {w.wall_id: k for k, w in enumerate(r.walls)}
+        p = index(r.pids, lines)
+        partner = np.where(pw, 0, r.partners)
+        j = np.where(pw, 0, index(np.where(pw, known[0], partner), lines))
+        wall_k = np.zeros(len(pw), np.int64)
+        for k in np.flatnonzero(pw):
+            rw = wid.get(int(r.partners[k]))
+            if rw is None:
+                raise fail(path, f"interaction names wall {int(r.partners[k])}, which is not "
+                                 "in the Walls section", int(lines[k]))
+            wall_k[k] = wall_index.get(rw, -1)
+        off = pw & (wall_k < 0)          # contacts with walls parallel to the plane
+        if off.any():
+            prov["dropped_entries"] = {"wall_parallel_to_plane": int(off.sum())}
+        keep = ~(pw & (wall_k < 0))
+        ij = np.stack([p, np.where(pw, -1 - wall_k, j)], 1)[keep]
+        forces = r.forces[keep][:, [0, c]]
+        pts = r.points[keep][:, [0, c]]
+        first = first_of_pairs(ij)
+        out = {"contacts": ij[first], "forces": forces[first]}
+        if len(pts) and np.all(np.isfinite(pts)):
+            out["contact_points"] = pts[first].copy()
+        dup = len(ij) - len(first)
+        if dup:
+            prov.setdefault("dropped_entries", {})["duplicate"] = dup
+        return out
 
 
 @hookimpl

@@ -6,8 +6,13 @@ point is a grain; its radius comes from a point-data array (``radius``, default:
 ``radius``, ``Radius``, ``radii``, ``r``; or a ``diameter`` array, halved). When the file also
 has line cells (VTK_LINE), each line joins two touching grains and becomes a contact; with
 ``force`` naming a cell-data array of those lines, its first two components are the force on
-the line's first point. The plane (``xy``, ``xz`` or ``yz``) picks the two coordinates kept.
-Grain k is point k of the file.
+the line's first point. The plane (``xy``, ``xz`` or ``yz``) picks the two coordinates kept;
+the third goes through the one planarity check (:mod:`._planar`: a 3D cloud is refused with
+its spread, or cut to ``slab``). Grain k is point k of the file; its id is the ``id`` point
+data when there is one (LIGGGHTS writes it), else k.
+
+LIGGGHTS' ``dump custom/vtk`` writes legacy POLYDATA to a ``.vtk`` name, which meshio does not
+read, and an unstructured grid to a ``.vtu`` name, which it does: dump to ``.vtu``.
 """
 
 from __future__ import annotations
@@ -17,9 +22,10 @@ from typing import Literal
 
 import numpy as np
 
-from workbench import Context, PackingSource, Params, hookimpl
+from workbench import Context, PackingSource, hookimpl
 from workbench.grains.packing import Packing
 
+from ._planar import SlabParams, planar
 from ._text import fail, first_of_pairs
 
 _RADIUS_NAMES = ("radius", "Radius", "radii", "r")
@@ -29,7 +35,7 @@ _PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
 _AMBIGUOUS = {".dat", ".txt", ".csv", ".data", ".xml", ".dato", ".dato.gz"}
 
 
-class MeshioParams(Params):
+class MeshioParams(SlabParams):
     file: str
     radius: str | None = None
     diameter: str | None = None
@@ -84,9 +90,9 @@ class MeshioSource(PackingSource):
             head = fh.read(4096)
         if b"DATASET POLYDATA" in head or b'type="PolyData"' in head:
             raise fail(path, "VTK PolyData (legacy POLYDATA or .vtp) is not read by meshio; "
-                             "write the particles as an unstructured grid (.vtk or .vtu: "
-                             "LIGGGHTS dump custom/vtk with a .vtk or .vtu file name, YADE "
-                             "VTKRecorder's spheres .vtu)")
+                             "write the particles as an XML unstructured grid (.vtu): LIGGGHTS "
+                             "dump custom/vtk with a .vtu file name (to a .vtk name it writes "
+                             "this POLYDATA), YADE VTKRecorder's spheres .vtu")
         try:
             mesh = meshio.read(path)
         except (Exception, SystemExit) as exc:  # meshio raises many kinds (and may exit)
@@ -101,14 +107,16 @@ class MeshioSource(PackingSource):
                              f"{pts.shape[1]} coordinates")
         centers = pts[:, [a, b]]
         radii = self._radii(mesh, params, path, len(pts))
+        ids = np.asarray(mesh.point_data.get("id", np.arange(len(pts)))).reshape(-1)
         prov = {"file": str(path), "source": self.name, "plane": params.plane,
-                "ids": np.arange(len(pts))}
+                "ids": ids.astype(np.int64) if ids.shape == (len(pts),) else np.arange(len(pts))}
         fields: dict = {}
         if params.contacts_from_lines:
             fields = self._lines(mesh, params, path, len(pts))
-        return Packing(centers=centers, radii=radii,
-                       box=tuple(params.box) if params.box else None, mu=params.mu,
-                       provenance=prov, **fields)
+        out = pts[:, 3 - a - b] if pts.shape[1] > 2 else None
+        return planar(Packing(centers=centers, radii=radii,
+                              box=tuple(params.box) if params.box else None, mu=params.mu,
+                              provenance=prov, **fields), out, params, "xyz"[3 - a - b])
 
     @staticmethod
     def _radii(mesh, params: MeshioParams, path: Path, n: int) -> np.ndarray | None:

@@ -3,8 +3,11 @@
 Spheres: ``yade.export.text(file)`` or ``yade.export.textExt(file, format)`` (YADE's
 ``py/export.py``): a first line ``#format <name>``, optionally ``# <comment>`` lines, then one
 tab-separated line per sphere, for the formats ``x_y_z_r``, ``x_y_z_r_matId`` and
-``id_x_y_z_r_matId``. Grain ids are YADE body ids: the ``id`` column when the format has one,
-else 0, 1, 2, ... in file order (right when the spheres were the first bodies created).
+``id_x_y_z_r_matId``. Grain ids are YADE body ids: the ``id`` column of ``id_x_y_z_r_matId``,
+the one format with one. ``export.text`` (``x_y_z_r``) and ``x_y_z_r_matId`` have no id
+column: their spheres are numbered 0, 1, 2, ... in file order, which are the body ids only
+when the spheres were the first bodies created; with an interactions file the report warns
+of it, and export ``textExt(file, format="id_x_y_z_r_matId")`` to be sure.
 
 Interactions (``interactions``): YADE has no text export of them; the few-line script in the
 README writes one line per real interaction, ``id1 id2 fx fy fz cx cy cz``, with ``f`` the
@@ -13,9 +16,9 @@ e.g. ``Law2_ScGeom_FrictPhys_CundallStrack::go``) and ``c`` the contact point. A
 is not a sphere of the spheres file is a wall (a box wall or facet): each such body becomes
 one straight Wall at its mean contact point with the mean inward normal.
 
-``plane`` picks the two coordinates kept (``xy`` by default); a packing that is not planar
-(the third coordinate spreads more than a tenth of the mean radius) is projected with a
-warning in the report. YADE was not run here; the test files follow ``py/export.py``.
+``plane`` picks the two coordinates kept (``xy`` by default); the third goes through the one
+planarity check (:mod:`._planar`): a 3D packing is refused with its spread, or cut to
+``slab``. The slow engine test runs YADE 2023.02a and reads what this recipe writes.
 """
 
 from __future__ import annotations
@@ -25,9 +28,10 @@ from typing import Literal
 
 import numpy as np
 
-from workbench import Context, PackingSource, Params, hookimpl
+from workbench import Context, PackingSource, hookimpl
 from workbench.grains.packing import Packing, Wall
 
+from ._planar import SlabParams, planar
 from ._text import (
     fail,
     first_of_pairs,
@@ -37,7 +41,6 @@ from ._text import (
     read_lines,
     unique_ids,
 )
-from .mercury import _planarity
 
 FORMATS = {"x_y_z_r": ("x", "y", "z", "r"), "x_y_z_r_matId": ("x", "y", "z", "r", "matId"),
            "id_x_y_z_r_matId": ("id", "x", "y", "z", "r", "matId")}
@@ -45,7 +48,7 @@ INTERACTIONS = ("id1", "id2", "fx", "fy", "fz", "cx", "cy", "cz")
 _PLANES = {"xy": (0, 1, 2), "xz": (0, 2, 1), "yz": (1, 2, 0)}
 
 
-class YadeParams(Params):
+class YadeParams(SlabParams):
     spheres: str
     interactions: str | None = None
     plane: Literal["xy", "xz", "yz"] = "xy"
@@ -83,7 +86,8 @@ def read_spheres(path: Path) -> dict:
             "format": fmt}
 
 
-def read_interactions(path: Path, ids: np.ndarray, centers: np.ndarray, plane: str) -> dict:
+def read_interactions(path: Path, ids: np.ndarray, centers: np.ndarray, plane: str,
+                      has_ids: bool = True) -> dict:
     lines = read_lines(path)
     body, linenos = _body(path, lines)
     if not body:
@@ -101,8 +105,12 @@ def read_interactions(path: Path, ids: np.ndarray, centers: np.ndarray, plane: s
     inb = (pb < len(ids)) & (ids[np.minimum(pb, len(ids) - 1)] == b)
     if np.any(~ina & ~inb):
         k = int(np.argmax(~ina & ~inb))
+        hint = "" if has_ids else (
+            "; the spheres file has no id column (export.text writes x_y_z_r), so its "
+            "spheres were numbered 0, 1, ... in file order: export them with "
+            "textExt(file, format=\"id_x_y_z_r_matId\"), which writes the body ids")
         raise fail(path, f"interaction between bodies {int(a[k])} and {int(b[k])}, neither of "
-                         "which is a sphere of the spheres file", linenos[k])
+                         f"which is a sphere of the spheres file{hint}", linenos[k])
     # put the sphere first; the force on it is -f when it was id2
     swap = ~ina
     g = np.where(swap, pb, pa)
@@ -146,19 +154,24 @@ class YadeSource(PackingSource):
         i, j, out = _PLANES[params.plane]
         centers = s["xyz"][:, [i, j]]
         prov = {"file": str(path), "source": self.name, "format": s["format"], "ids": s["ids"],
-                "plane": params.plane,
-                "warnings": _planarity(s["xyz"][:, out], s["radii"], params.plane)}
+                "plane": params.plane, "warnings": []}
+        has_ids = "id" in FORMATS[s["format"]]
         fields: dict = {}
         walls: tuple = ()
         if params.interactions is not None:
             ipath = context.resolve(params.interactions)
-            it = read_interactions(ipath, s["ids"], centers, params.plane)
+            it = read_interactions(ipath, s["ids"], centers, params.plane, has_ids)
+            if not has_ids:
+                prov["warnings"].append(
+                    f"{path.name} ({s['format']}) has no id column: its spheres are taken as "
+                    "bodies 0, 1, ... in file order, right only if they were created first; "
+                    "textExt(file, format=\"id_x_y_z_r_matId\") writes the ids")
             walls = it["walls"]
             fields = {k: it[k] for k in ("contacts", "forces", "contact_points") if k in it}
             prov["contacts_file"] = str(ipath)
             prov["dropped_entries"] = {"duplicate": it["duplicates"]}
-        return Packing(centers=centers, radii=s["radii"], walls=walls, mu=params.mu,
-                       provenance=prov, **fields)
+        return planar(Packing(centers=centers, radii=s["radii"], walls=walls, mu=params.mu,
+                              provenance=prov, **fields), s["xyz"][:, out], params, "xyz"[out])
 
 
 @hookimpl

@@ -56,7 +56,7 @@ def wall(k: int, point: tuple, angle: float) -> str:
     """An InfiniteWall through point whose outward normal is at angle (radians) in x-y."""
     q = (np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2))
     return (f"InfiniteWall id {k} indSpecies 0 position {point[0]:.10g} {point[1]:.10g} 0 "
-            f"orientation {q[0]:.10g} {q[1]:.10g} {q[2]:.10g} {q[3]:.10g} velocity 0 0 0 "
+            f"orientation {q[0]:.15g} {q[1]:.15g} {q[2]:.15g} {q[3]:.15g} velocity 0 0 0 "
             "angularVelocity 0 0 0 force 0 0 0 torque 0 0 0")
 
 
