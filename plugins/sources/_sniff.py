@@ -5,8 +5,9 @@ its names. Without names the column count and the values decide, and a table tha
 than one layout (or none) is refused with the reasons, never guessed:
 
 * ``x y r`` (3 columns) or ``x y r <other>`` (4): the third column is radius-like;
-* ``x y z r`` (4 columns, as YADE's ``export.text`` writes spheres): the fourth column is
-  radius-like and the third is not.
+* ``x y z r`` (4 columns, YADE's ``export.text`` without its ``#format`` line) or ``x y z r
+  clumpId`` (5 columns, as YADE's ``SpherePack.save`` writes, ``-1`` for no clump): the
+  fourth column is radius-like and the third is not.
 
 A column is radius-like when every value is positive, it is narrow (its spread is at most
 ``RADIUS_SPREAD`` of the packing's in-plane extent and its largest value at most
@@ -82,7 +83,7 @@ def grain_layout(data: np.ndarray, path_name: str) -> Layout:
         ok3, why3 = radius_like(data[:, 3], data[:, :3])
         if ok3 and not ok2:
             return Layout(0, 1, 3, 2, "4 columns, the fourth radius-like and the third not "
-                                      "(as YADE's export.text writes spheres): x y z r")
+                                      "(YADE's x y z r spheres): x y z r")
         if ok2 and not ok3:
             return Layout(0, 1, 2, None, "4 columns, the third radius-like and the fourth not: "
                                          "x y r and one more column")
@@ -91,4 +92,11 @@ def grain_layout(data: np.ndarray, path_name: str) -> Layout:
                              f"be radii (x y r ... or x y z r?); {hint}")
         raise ValueError(f"4 columns without names, and neither the third ({why2}) nor the "
                          f"fourth ({why3}) is a radius; {hint}")
+    if ncol == 5:
+        ok3, why3 = radius_like(data[:, 3], data[:, :3])
+        clump = data[:, 4]
+        if ok3 and not ok2 and np.all(clump == np.round(clump)) and np.all(clump >= -1):
+            return Layout(0, 1, 3, 2, "5 columns, the fourth radius-like, the third not and the "
+                                      "fifth a clump id (as YADE's SpherePack.save writes): x y "
+                                      "z r clumpId")
     raise ValueError(f"{ncol} columns without names; {hint}")

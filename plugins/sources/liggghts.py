@@ -21,8 +21,9 @@ Pairs: ``id`` = the two atom ids and a periodic flag; ``force`` is the force on 
 (``count_pairs``). Walls: ``pos`` = contact point, then the atom's position; ``id`` = mesh id,
 triangle id, atom id; ``force`` is the force on the atom (``FixWallGran::cwl_add_wall_2``).
 Each (mesh id) becomes one straight Wall, placed at its mean contact point with the mean
-inward normal; walls that are not planar are refused. LIGGGHTS was not run here: the test
-files follow this layout.
+inward normal; walls that are not planar are refused. The atoms' ``z`` goes through the one
+planarity check (a 3D packing is refused with its spread, or cut to ``slab``). The slow engine
+test runs LIGGGHTS 3.8.0 (Debian's ``liggghts``) and reads what the documented recipe writes.
 """
 
 from __future__ import annotations

@@ -21,9 +21,13 @@ Conventions:
   ``delimiter`` and ``comment`` apply to both tables (each is detected on its own when unset).
 * Columns: ``grain_columns`` / ``contact_columns`` map each role to a header name or a 0-based
   column index. Defaults: with a header, by name (case-insensitive: ``id``; ``x``; ``y``;
-  ``r``/``radius``/``rad`` or ``d``/``diameter``; ``i``/``id1``; ``j``/``id2``; ``fx``,
-  ``fy``, ``fn``, ``ft``, ``cx``, ``cy``, ``nx``, ``ny``); without one, grains are
-  ``x y r`` = columns 0 1 2 and contacts ``i j fx fy`` = columns 0 1 2 3 (as many as there are).
+  ``z``; ``r``/``radius``/``rad`` or ``d``/``diameter``; ``i``/``id1``; ``j``/``id2``; ``fx``,
+  ``fy``, ``fn``, ``ft``, ``cx``, ``cy``, ``nx``, ``ny``; YADE's ``#format x_y_z_r`` line
+  names the columns too); without one, the grain columns are told from the content
+  (:mod:`._sniff`: ``x y r`` or YADE's ``x y z r``, refused with the reasons when unsure), and
+  contacts are ``i j fx fy`` = columns 0 1 2 3 (as many as there are).
+* A ``z`` column goes through the one planarity check (:mod:`._planar`): a 3D table is refused
+  with its out-of-plane spread, or cut to ``slab``.
 * Grain ids and ``index_base``: a grain's id is its ``id`` column when there is one; otherwise
   its row number counted from ``index_base`` (0 or 1; MATLAB/PeGS tables count from 1). The
   contact table's ``i``/``j`` name these ids. Grains are stored in id order.
@@ -44,6 +48,8 @@ import numpy as np
 from workbench import Context, PackingSource, Params, hookimpl
 from workbench.grains.packing import Packing, Wall
 
+from ._planar import SlabParams, planar
+from ._sniff import grain_layout
 from ._text import (
     fail,
     first_of_pairs,
@@ -63,6 +69,7 @@ class GrainColumns(Params):
     id: str | int | None = None
     x: str | int | None = None
     y: str | int | None = None
+    z: str | int | None = None
     r: str | int | None = None
     d: str | int | None = None
 
@@ -86,7 +93,7 @@ class WallSpec(Params):
     normal: list[float]
 
 
-class TableParams(Params):
+class TableParams(SlabParams):
     grains: str
     contacts: str | None = None
     grain_columns: GrainColumns | None = None
@@ -102,6 +109,7 @@ class TableParams(Params):
 
 
 _GRAIN_NAMES = {"id": ("id", "index", "particle", "particle_id"), "x": ("x",), "y": ("y",),
+                "z": ("z",),
                 "r": ("r", "radius", "rad"), "d": ("d", "diameter", "diam")}
 _CONTACT_NAMES = {"i": ("i", "id1", "i1", "p1"), "j": ("j", "id2", "i2", "p2"),
                   "fx": ("fx",), "fy": ("fy",), "fn": ("fn",), "ft": ("ft",), "cx": ("cx",),
@@ -141,8 +149,10 @@ class Table:
         if header is None:
             header = not all(is_number(f) for f in fields)
             if not header and comment_before_data is not None:
-                cfields = split_fields(lines[comment_before_data].strip()[len(comment):],
-                                       delimiter)
+                ctext = lines[comment_before_data].strip()[len(comment):]
+                if ctext.startswith("format "):      # YADE's '#format x_y_z_r'
+                    ctext = ctext[len("format "):].replace("_", " ")
+                cfields = split_fields(ctext, delimiter)
                 if len(cfields) == len(fields) and not any(map(is_number, cfields)) and \
                         all(cfields):
                     self.header, self.header_line = cfields, comment_before_data + 1
@@ -220,6 +230,12 @@ class TableSource(PackingSource):
         gpath = context.resolve(params.grains)
         g = Table(gpath, params.header, params.delimiter, params.comment, "grain")
         given = (params.grain_columns or GrainColumns()).model_dump()
+        if g.header is None and not any(v is not None for v in given.values()):
+            try:
+                lay = grain_layout(g.data, str(gpath))
+            except ValueError as exc:
+                raise fail(gpath, str(exc)) from None
+            given.update(x=lay.x, y=lay.y, r=lay.r, z=lay.z)
         spec = g.defaults(given, _GRAIN_NAMES, ("x", "y", "r"))
         for role in ("x", "y"):
             if spec[role] is None:
@@ -243,6 +259,7 @@ class TableSource(PackingSource):
             ids = np.arange(len(xy), dtype=np.int64) + params.index_base
             order = np.arange(len(xy))
         ids, xy = ids[order], xy[order]
+        out = g.column(spec["z"], "z")[order] if spec.get("z") is not None else None
         radii = radii[order] if radii is not None else None
         for name, v, n in (("box", params.box, 4), ("periodic", params.periodic, 2)):
             if v is not None and len(v) != n:
@@ -261,9 +278,10 @@ class TableSource(PackingSource):
             prov["contacts_file"] = str(cpath)
         elif params.contact_columns is not None:
             raise fail(gpath, "contact_columns given but no contacts file (contacts = ...)")
-        return Packing(centers=xy, radii=radii, box=tuple(params.box) if params.box else None,
-                       periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
-                       walls=walls, mu=params.mu, provenance=prov, **fields)
+        return planar(Packing(centers=xy, radii=radii,
+                              box=tuple(params.box) if params.box else None,
+                              periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
+                              walls=walls, mu=params.mu, provenance=prov, **fields), out, params)
 
     @staticmethod
     def _contacts(cpath: Path, params: TableParams, ids: np.ndarray, xy: np.ndarray) -> dict:
