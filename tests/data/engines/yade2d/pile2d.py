@@ -2,14 +2,15 @@
 # settled under gravity -y between the walls x = 0, x = 1 and the floor y = 0. Exported with
 # the recipe of the importers' documentation: export.textExt(..., "id_x_y_z_r_matId") and one
 # line per real interaction, the force on body id1 and the contact point.
+# ruff: noqa: F821 - yade runs this with its own names (O, utils, the engines) predefined
 import random
 
 from yade import export
 
 random.seed(1)
-for k, w in enumerate((utils.wall(0, axis=0), utils.wall(1, axis=0), utils.wall(0, axis=1))):
+for w in (utils.wall(0, axis=0), utils.wall(1, axis=0), utils.wall(0, axis=1)):
     O.bodies.append(w)
-for k in range(150):
+for _ in range(150):
     r = 0.03 * (1 + 0.3 * (random.random() - 0.5))
     b = sphere((0.05 + 0.9 * random.random(), 0.05 + 1.5 * random.random(), 0), r)
     b.state.blockedDOFs = "zXY"
@@ -31,5 +32,5 @@ with open("pile2d.interactions", "w") as f:
         if not i.isReal:
             continue
         F, c = -(i.phys.normalForce + i.phys.shearForce), i.geom.contactPoint
-        f.write("%d %d %.9g %.9g %.9g %.9g %.9g %.9g\n"
-                % (i.id1, i.id2, F[0], F[1], F[2], c[0], c[1], c[2]))
+        f.write(f"{i.id1} {i.id2} {F[0]:.9g} {F[1]:.9g} {F[2]:.9g} "
+                f"{c[0]:.9g} {c[1]:.9g} {c[2]:.9g}\n")

@@ -1,5 +1,6 @@
 # A 3D YADE pile of 200 spheres settled in a box of facets; exported as YADE writes spheres:
 # export.text (#format x_y_z_r) and SpherePack.save (plain x y z r lines).
+# ruff: noqa: F821 - yade runs this with its own names (O, geom, the engines) predefined
 from yade import export, pack
 
 O.bodies.append(geom.facetBox((0.5, 0.5, 0.5), (0.5, 0.5, 0.5), wallMask=31))
