@@ -3,13 +3,19 @@
 tests/data/lammps-pour holds LAMMPS's examples/pour/in.pour.2d run with added dumps (the slow
 test regenerates it). Expected values are counted here from the raw files with plain text
 processing and a KD-tree overlap test, independently of the importers: a real contact is a
-pair of disks that overlap. The other engines' formats are tested in test_engine_formats.py.
+pair of disks that overlap. The slow tests run the engines: LAMMPS (the dem extra) on its pour
+and on tests/data/engines' 3D, sticky and rigid-molecule pours (byte for byte), LIGGGHTS 3.8.0
+and YADE 2023.02a (Debian's packages: apt-get install -y liggghts yade; skipped, saying so,
+without them) on the recipes of docs/importers.md, each read back and checked against counts
+from the raw files. The other engines' formats are tested in test_engine_formats.py and
+test_real_engine_files.py.
 """
 
 from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +23,9 @@ import pytest
 from scipy.spatial import cKDTree
 from stressgeo_plugins.sources.lammps import LammpsDumpSource
 from stressgeo_plugins.sources.lammps_data import LammpsDataSource
+from stressgeo_plugins.sources.liggghts import LiggghtsSource
+from stressgeo_plugins.sources.meshio_points import MeshioSource
+from stressgeo_plugins.sources.yade import YadeSource
 
 from workbench import Context
 from workbench.errors import PackingError
@@ -362,3 +371,95 @@ def test_both_grain_fabrics_report_the_time_average_of_a_frame_range():
         assert s["time_average"]["frames"] == 2
         one = est().estimate(est.Params(M=20.0), Context(POUR, packing_loader=pour))
         assert "time_average" not in one.summary(pts)
+
+
+# --------------------------------------------------------------------------- slow: the engines
+
+def engine(name: str) -> str:
+    """The engine's executable (Debian's package of that name), or a skip that says so."""
+    exe = shutil.which(name)
+    if exe is None:
+        pytest.skip(f"{name} is not installed (Debian: apt-get install -y liggghts yade)")
+    return exe
+
+
+def raw_rows(path: Path, skip: int = 9) -> np.ndarray:
+    return np.loadtxt(path, skiprows=skip, ndmin=2, comments="#")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("folder, script, outputs", [
+    ("lammps3d", "in.pour3d", ("pour3d.atoms", "pour3d.pairs")),
+    ("jkr", "in.jkr2d", ("jkr.atoms", "jkr.pairs", "jkr.walls")),
+    ("molecule", "in.pour.molecule", ("mol.atoms", "mol.pairs", "mol.walls")),
+])
+def test_the_lammps_engine_files_regenerate_byte_for_byte(tmp_path, folder, script, outputs):
+    """The 3D, sticky and rigid-molecule pours are what LAMMPS writes from their inputs."""
+    lmp = lammps_executable()
+    for f in (ENG / folder).iterdir():
+        if f.name.startswith("in.") or f.suffix == ".vshape":
+            shutil.copy(f, tmp_path)
+    subprocess.run([lmp, "-in", script, "-log", "none", "-screen", "none"], cwd=tmp_path,
+                   check=True)
+    for name in outputs:
+        assert (tmp_path / name).read_text() == (ENG / folder / name).read_text(), name
+
+
+@pytest.mark.slow
+def test_the_mercury_restarts_regenerate(tmp_path):
+    lammps_executable()
+    for name in ("make_restarts.py", "in.cell"):
+        shutil.copy(ENG / "mercury" / name, tmp_path)
+    env = {"PATH": f"{Path(sys.executable).parent}:/usr/bin:/bin"}
+    subprocess.run([sys.executable, "make_restarts.py"], cwd=tmp_path, check=True, env=env)
+    for name in ("square25.restart", "lees_edwards233.restart"):
+        assert (tmp_path / name).read_text() == (ENG / "mercury" / name).read_text(), name
+
+
+@pytest.mark.slow
+def test_liggghts_runs_the_documented_recipe_and_its_files_read_back(tmp_path):
+    """LIGGGHTS 3.8.0 on the monolayer recipe of docs/importers.md; grains, contacts and z
+    counted from the raw dumps (pair/gran/local: pos 6, id 3, force 3)."""
+    exe = engine("liggghts")
+    shutil.copy(ENG / "liggghts2d" / "in.monolayer", tmp_path)
+    subprocess.run([exe, "-in", "in.monolayer"], cwd=tmp_path, check=True,
+                   capture_output=True)
+    atoms, pairs = raw_rows(tmp_path / "monolayer.atoms"), raw_rows(tmp_path / "monolayer.pairs")
+    touching = {tuple(sorted((int(a), int(b)))) for a, b, fx, fy in pairs[:, [6, 7, 9, 10]]
+                if np.hypot(fx, fy) > 0}
+    p = load(LiggghtsSource, tmp_path, atoms="monolayer.atoms", contacts="monolayer.pairs",
+             pair_keywords=["pos", "id", "force"])
+    keep, _ = real_contacts(p, None)
+    assert p.n_grains == len(atoms) and p.provenance["planarity"]["planar"]
+    assert id_pairs(p, keep) == touching and len(touching) > p.n_grains
+    assert 2 * keep.sum() / p.n_grains == pytest.approx(2 * len(touching) / len(atoms))
+    net = build_network(p)
+    assert net.euler_ok and net.N_C <= len(touching)
+    v = load(MeshioSource, tmp_path, file="monolayer.vtu")
+    np.testing.assert_allclose(np.sort(v.radii), np.sort(atoms[:, 5]))
+    assert sorted(v.provenance["ids"]) == sorted(atoms[:, 0].astype(int))
+
+
+@pytest.mark.slow
+def test_yade_runs_the_documented_export_and_its_files_read_back(tmp_path):
+    """YADE 2023.02a on the 2D pile with the export of docs/importers.md; grains, contacts,
+    wall contacts and z counted from the raw text files."""
+    exe = engine("yade")
+    shutil.copy(ENG / "yade2d" / "pile2d.py", tmp_path)
+    subprocess.run([exe, "-n", "-x", "pile2d.py"], cwd=tmp_path, check=True,
+                   capture_output=True)
+    spheres = raw_rows(tmp_path / "pile2d.spheres", 0)
+    ids = set(spheres[:, 0].astype(int))
+    inter = raw_rows(tmp_path / "pile2d.interactions", 0)
+    f = np.hypot(inter[:, 2], inter[:, 3])
+    bearing = inter[f > 1e-12 * np.median(f[f > 0])]
+    pp = {tuple(sorted((int(a), int(b)))) for a, b in bearing[:, :2]
+          if int(a) in ids and int(b) in ids}
+    pw = sum(1 for a, b in bearing[:, :2] if (int(a) in ids) != (int(b) in ids))
+    p = load(YadeSource, tmp_path, spheres="pile2d.spheres", interactions="pile2d.interactions")
+    keep, _ = real_contacts(p, None)
+    assert p.n_grains == len(spheres) and p.provenance["planarity"]["planar"]
+    assert id_pairs(p, keep) == pp and int((p.contacts[keep, 1] < 0).sum()) == pw
+    assert (2 * len(pp) + pw) / len(spheres) == pytest.approx(
+        (2 * int((p.contacts[keep, 1] >= 0).sum()) + pw) / p.n_grains)
+    assert len(p.walls) == 3 and build_network(p).euler_ok
