@@ -289,3 +289,33 @@ shape = "packing"
     (tmp_path / "s.toml").write_text(case.replace('source = "lammps-dump"',
                                                   'source = "lammps-dump"\nslab = [0.0, 1.0]'))
     assert main(["check", str(tmp_path / "s.toml")]) == 0
+
+
+def test_mercury_walls_come_from_the_restart_when_there_is_one(tmp_path):
+    """The .fstat contact point is the middle of the overlap, so a wall placed there sits
+    half an overlap inside the true one; the restart's InfiniteWall gives it exactly."""
+    from stressgeo_plugins.sources.mercury import MercurySource
+
+    src = Path(__file__).resolve().parent / "data" / "mercury"
+    for name in ("pack.data", "pack.fstat"):
+        (tmp_path / name).write_text((src / name).read_text())
+    h = np.sqrt(0.5)
+    walls = [("0 0 0.49", f"{h} 0 {h} 0"), ("0 0 4", f"{h} 0 {-h} 0"), ("0 0 0", "0 0 0 1")]
+    lines = ["MercuryDPM 0.14 name pack", "xMin 0 xMax 4 yMin 0 yMax 0 zMin 0 zMax 4",
+             "timeStep 0.001 time 0.5 ntimeSteps 500 timeMax 0.5", "systemDimensions 3",
+             "Species 0", f"Walls {len(walls)}"]
+    lines += [f"InfiniteWall id {k} indSpecies 0 position {p} orientation {q} velocity 0 0 0"
+              for k, (p, q) in enumerate(walls)]
+    lines += ["Boundaries 0", "Particles 1",
+              "BaseParticle id 0 indSpecies 0 position 1 0 1.5 radius 0.5 invMass 1"]
+    (tmp_path / "pack.restart").write_text("\n".join(lines) + "\n")
+    p = load(MercurySource, tmp_path, data="pack.data")     # finds pack.restart beside it
+    assert p.provenance["walls_from"] == "the wall definitions of pack.restart"
+    np.testing.assert_allclose(p.walls[0].point[1], 0.49)     # not the contacts' 0.5
+    np.testing.assert_allclose(p.walls[0].normal, [0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(p.walls[1].point[0], 0.0)
+    np.testing.assert_allclose(p.walls[1].normal, [1.0, 0.0], atol=1e-12)
+    (tmp_path / "pack.restart").unlink()
+    q = load(MercurySource, tmp_path, data="pack.data")
+    assert "mean contact point" in q.provenance["walls_from"]
+    np.testing.assert_allclose(q.walls[0].point[1], 0.5)

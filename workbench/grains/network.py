@@ -180,7 +180,8 @@ class ContactNetwork:
         """φ_n: force-bearing grains per unit area (used for the kernel width from M)."""
         a = self.region_area()
         if a <= 0:
-            raise PackingError("cannot compute the number density: the packing has no area")
+            raise PackingError(f"cannot compute the number density: the {self.N_RG} "
+                               "force-bearing grains enclose no loop and cover no area")
         return self.N_RG / a
 
     def grain_diameter(self, unit: str = "mean-diameter") -> tuple[float, str]:
