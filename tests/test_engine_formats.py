@@ -220,7 +220,9 @@ def test_plugins_lists_the_new_importers():
 def test_polydata_vtk_is_refused_with_the_reason(tmp_path):
     write(tmp_path, "p.vtk", "# vtk DataFile Version 2.0\nx\nASCII\nDATASET POLYDATA\n"
           "POINTS 1 float\n0 0 0\n")
-    with raises(r"p\.vtk: VTK PolyData \(legacy POLYDATA or \.vtp\) is not read by meshio"):
+    with raises(r"p\.vtk: VTK PolyData \(legacy POLYDATA or \.vtp\) is not read by meshio; "
+                r"write the particles as an XML unstructured grid \(\.vtu\): LIGGGHTS dump "
+                r"custom/vtk with a \.vtu file name \(to a \.vtk name it writes this POLYDATA\)"):
         load(MeshioSource, tmp_path, file="p.vtk")
 
 

@@ -120,7 +120,7 @@ def test_yade_spheres_are_never_read_with_z_as_the_radius(name):
     raw = np.loadtxt(ENG / "yade3d" / name, comments="#")
     with pytest.raises(PackingError, match="a 3D packing, not read as 2D"):
         load(AutoSource, ENG / "yade3d", file=name)
-    p = load(AutoSource, ENG / "yade3d", file=name, options={"slab": [0.0, 0.1]})
+    p = load(AutoSource, ENG / "yade3d", file=name, slab=[0.0, 0.1])
     sel = (raw[:, 2] >= 0.0) & (raw[:, 2] <= 0.1)
     np.testing.assert_allclose(np.sort(p.radii), np.sort(raw[sel, 3]))
 

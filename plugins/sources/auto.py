@@ -17,6 +17,8 @@ validated by its own schema::
     file = "pack.atoms"
     contacts = "pack.contacts"
     options = { frame = 0, columns = { id1 = "c_1[1]", id2 = "c_1[2]" } }
+
+``slab = [z0, z1]`` is passed on to the chosen importer (every file importer takes it).
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ from ._text import fail, head_lines
 class AutoParams(Params):
     file: str
     contacts: str | None = None
+    #: [z0, z1]: read a 3D packing as the grains whose centres lie in this slab
+    slab: list[float] | None = None
     options: dict[str, Any] = {}
 
 
@@ -92,6 +96,8 @@ class AutoSource(PackingSource):
         comp = choose_importer(path, packing_importers(), said)
         keys = dict(params.options)
         keys[comp.file_key] = params.file
+        if params.slab is not None:
+            keys["slab"] = params.slab
         if params.contacts is not None:
             cparam = comp.contacts_key
             if cparam is None:
