@@ -319,3 +319,16 @@ def test_mercury_walls_come_from_the_restart_when_there_is_one(tmp_path):
     q = load(MercurySource, tmp_path, data="pack.data")
     assert "mean contact point" in q.provenance["walls_from"]
     np.testing.assert_allclose(q.walls[0].point[1], 0.5)
+
+
+def test_the_report_says_how_the_packing_was_read():
+    import json
+
+    p = load(LammpsDumpSource, ENG / "lammps3d", atoms="pour3d.atoms", contacts="pour3d.pairs",
+             columns=COLS, slab=[0.0, 1.0])
+    s = json.loads(json.dumps(p.summary()))
+    assert s["slab"]["slab"] == [0.0, 1.0] and s["planarity"]["planar"] is False
+    assert s["planarity"]["spread_in_mean_radii"] > 10
+    m = load(LammpsDumpSource, ENG / "molecule", atoms="mol.atoms", contacts="mol.pairs",
+             columns=COLS).summary()
+    assert m["clumps"]["bodies"] == 60 and m["planarity"]["planar"] is True

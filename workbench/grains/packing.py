@@ -134,7 +134,8 @@ class Packing:
                "has_forces": self.has_forces, "walls": [w.name for w in self.walls]}
         for key in ("importer", "importers_tried", "source", "file", "contacts_file",
                     "walls_file", "frame", "timestep", "timesteps", "time", "plane",
-                    "empty_frames_skipped", "format"):
+                    "empty_frames_skipped", "format", "planarity", "slab", "clumps",
+                    "lees_edwards", "walls_from", "contacts_from", "walls_parallel_to_plane"):
             if key in p:
                 out[key] = p[key]
         out["warnings"] = list(p.get("warnings", []))
