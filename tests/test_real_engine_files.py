@@ -332,3 +332,19 @@ def test_the_report_says_how_the_packing_was_read():
     m = load(LammpsDumpSource, ENG / "molecule", atoms="mol.atoms", contacts="mol.pairs",
              columns=COLS).summary()
     assert m["clumps"]["bodies"] == 60 and m["planarity"]["planar"] is True
+
+
+def test_a_3d_dump_with_a_floor_wall_is_refused_as_3d_not_for_its_floor(tmp_path):
+    cols, a = raw_dump(ENG / "lammps3d" / "pour3d.atoms")
+    low = a[a[:, 4] < 0.6]
+    head = (ENG / "lammps3d" / "pour3d.atoms").read_text().splitlines()[:8]
+    head[3] = str(len(low))
+    rows = [f"{int(r[0])} 1 0 0 10 {r[2]:g} {r[3]:g} 0 1" for r in low]
+    (tmp_path / "floor.walls").write_text("\n".join(
+        head + ["ITEM: ATOMS id " + " ".join(f"f_zlower[{k}]" for k in range(1, 9))] + rows)
+        + "\n")
+    for name in ("pour3d.atoms", "pour3d.pairs"):
+        (tmp_path / name).write_text((ENG / "lammps3d" / name).read_text())
+    with pytest.raises(PackingError, match="a 3D packing, not read as 2D"):
+        load(LammpsDumpSource, tmp_path, atoms="pour3d.atoms", contacts="pour3d.pairs",
+             walls="floor.walls", columns=COLS)

@@ -232,6 +232,8 @@ def load_dump_series(name: str, params, context: Context, pairs_of, walls_of) ->
     out = []
     for a in atoms:
         pairs = pairs_of(local, a) if local is not None else None
+        if walls is not None and params.slab is None:   # a 3D file: say so before its walls
+            planar(assemble(a, pairs, None, apath, name, params.mu), a["z"], params)
         wall = walls_of(walls, a) if walls is not None else None
         p = assemble(a, pairs, wall, apath, name, params.mu)
         if local is not None:
