@@ -1,10 +1,11 @@
 """LIGGGHTS, MercuryDPM, YADE and VTK files as those engines write them.
 
-tests/data/engines holds files written from the last frame of LAMMPS's pour example in the
-layouts of each engine's documentation and source (make_engine_files.py; the engines cannot be
-installed here). Each importer must read the same grains, contacts and forces as lammps-dump
-reads from the LAMMPS files; malformed variants must be refused with file, line and what was
-expected.
+tests/data/engines/{liggghts,mercury,yade} hold files written from the last frame of LAMMPS's
+pour example in the layouts of each engine's documentation and source (make_engine_files.py),
+so that each importer must read the same grains, contacts and forces as lammps-dump reads from
+the LAMMPS files; malformed variants must be refused with file, line and what was expected.
+Files the engines wrote themselves are tested in test_real_engine_files.py and, by running
+LIGGGHTS and YADE, in the slow tests of test_dem_engines.py.
 """
 
 from __future__ import annotations

@@ -2,10 +2,12 @@
 
     python tests/data/engines/make_engine_files.py
 
-LIGGGHTS, YADE and MercuryDPM cannot be installed here, so their files are written from the
-last frame of tests/data/lammps-pour (the grains with x < 30, their pair contacts and floor and
-side-wall contacts) in the layout each engine's documentation and source give (cited in the
-importers' docstrings and the README). Plain text processing only, independent of stressgeo:
+These cross-engine files are written from the last frame of tests/data/lammps-pour (the
+grains with x < 30, their pair contacts and floor and side-wall contacts) in the layout each
+engine's documentation and source give (cited in the importers' docstrings), so that every
+importer can be compared with lammps-dump on the same grains. What LIGGGHTS and YADE write
+themselves is in the sibling folders beside the inputs that wrote it (liggghts3d, yade3d;
+liggghts2d and yade2d are run by the slow tests). Plain text processing only, independent of stressgeo:
 the tests compare what each importer reads with what lammps-dump reads from the LAMMPS files.
 """
 
