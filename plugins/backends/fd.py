@@ -89,19 +89,43 @@ class FDSolution(Solution):
         self._interp = None
 
     def _interpolators(self):
+        """Interpolating bicubic splines (a direct solve, no iteration): ψ and the nodal σ
+        the solve reported are reproduced at the nodes to rounding, and a smooth field is
+        sampled between them with an O(h⁴) interpolation error, below the O(h²) of the
+        solve."""
         if self._interp is None:
-            axes = (self.grid.xs, self.grid.ys)
-            from scipy.interpolate import RegularGridInterpolator
+            from scipy.interpolate import RectBivariateSpline
 
-            self._interp = (RegularGridInterpolator(axes, self._psi, method="cubic"),
-                            RegularGridInterpolator(axes, self._stress, method="cubic"))
+            xs, ys = self.grid.xs, self.grid.ys
+            kx, ky = min(3, len(xs) - 1), min(3, len(ys) - 1)
+
+            def spline(values):
+                return RectBivariateSpline(xs, ys, values, kx=kx, ky=ky, s=0)
+
+            self._interp = (spline(self._psi),
+                            [spline(self._stress[..., c]) for c in range(3)])
         return self._interp
 
+    def _inside(self, points) -> np.ndarray:
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        g = self.grid
+        slack = 1e-9 * max(g.xs[-1] - g.xs[0], g.ys[-1] - g.ys[0])
+        outside = ((pts[:, 0] < g.xs[0] - slack) | (pts[:, 0] > g.xs[-1] + slack)
+                   | (pts[:, 1] < g.ys[0] - slack) | (pts[:, 1] > g.ys[-1] + slack))
+        if outside.any():
+            k = int(np.argmax(outside))
+            raise ValueError(f"fd: point ({pts[k, 0]:.6g}, {pts[k, 1]:.6g}) lies outside the "
+                             f"grid [{g.xs[0]:.6g}, {g.xs[-1]:.6g}] × "
+                             f"[{g.ys[0]:.6g}, {g.ys[-1]:.6g}]")
+        return pts
+
     def psi(self, points):
-        return self._interpolators()[0](points)
+        pts = self._inside(points)
+        return self._interpolators()[0].ev(pts[:, 0], pts[:, 1])
 
     def stress(self, points):
-        return self._interpolators()[1](points)
+        pts = self._inside(points)
+        return np.column_stack([s.ev(pts[:, 0], pts[:, 1]) for s in self._interpolators()[1]])
 
     def quadrature(self):
         g = self.grid
