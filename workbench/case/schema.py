@@ -221,6 +221,23 @@ class SaintVenantSpec(Section):
     on: list[Medium] | None = None
 
 
+class FloquetSpec(Section):
+    """Floquet–Bloch exponents of a fabric periodic along one axis (docs/theory.md §6): the
+    spectrum of ψ = e^{λt} p(s), evidence for the reader beside the verdict."""
+
+    #: the fabric's period along ``axis``
+    period: float = Field(gt=0)
+    #: the periodic axis; F must not depend on the other coordinate
+    axis: Literal["x", "y"] = "x"
+    #: Fourier modes of p; the spectrum is computed again with 2N to find the converged ones
+    modes: int = Field(default=64, ge=8, le=256)
+    #: quasi-momenta θ along the axis, as fractions of 2π/period
+    bloch: list[Annotated[float, Field(ge=0, lt=1)]] = Field(default=[0.0], min_length=1,
+                                                              max_length=8)
+    #: an exponent with |Re λ| ≤ this times |λ| counts as purely oscillatory (propagating)
+    oscillatory_tolerance: float = Field(default=1e-6, gt=0, lt=1)
+
+
 class VerdictSpec(Section):
     #: area fraction of the domain above which the prediction fires
     area_threshold: float = Field(default=0.05, gt=0, lt=1)
@@ -235,6 +252,7 @@ class VerdictSpec(Section):
     maps: bool = True
     point_load: PointLoadSpec | None = None
     saint_venant: SaintVenantSpec | None = None
+    floquet: FloquetSpec | None = None
 
     @property
     def behaviour_tests(self) -> dict[str, PointLoadSpec | SaintVenantSpec]:

@@ -183,6 +183,11 @@ class Runner:
                 lambda: stages.fabric_report(case, result.fabric, result.domain, network)))
             result.fabric_summary = report.pop("fabric")
             result.extra.update(report)
+        if m.verdict.floquet is not None:
+            with stage(result, "floquet"):
+                result.extra["floquet"] = copy.deepcopy(self.cached(
+                    "floquet", _VERDICT_READS,
+                    lambda: stages.floquet(case, result.fabric, result.domain)))
         if m.solver is not None:
             with stage(result, "solve"):
                 stages.refuse_ill_posed(case, result.classification)

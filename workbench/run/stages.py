@@ -123,6 +123,21 @@ def fabric_report(case: Case, fabric: FabricField, domain: Domain,
     return out
 
 
+def floquet(case: Case, fabric: FabricField, domain: Domain) -> dict:
+    """The Floquet–Bloch spectrum of a fabric periodic along one axis ([verdict.floquet],
+    docs/theory.md §6): evidence for the reader; it does not set the verdict."""
+    from workbench.continuum.floquet import analyse_fabric
+
+    spec = case.model.verdict.floquet
+    x0, y0, x1, y1 = domain.bbox
+    origin, across = ((x0, y0), (y0, y1)) if spec.axis == "x" else ((x0, y0), (x0, x1))
+    try:
+        return analyse_fabric(fabric, spec.period, spec.modes, spec.axis, tuple(spec.bloch),
+                              spec.oscillatory_tolerance, origin, across)
+    except FabricError as exc:
+        raise CaseError(str(exc), file=case.file, key="verdict.floquet") from None
+
+
 def refuse_ill_posed(case: Case, classification: Classification) -> None:
     """No solve where F is not definite: the clamped problem is ill-posed (§6)."""
     from workbench.continuum.verdict import definite_everywhere
