@@ -228,3 +228,36 @@ def test_case_errors_name_the_key(tmp_path):
     res = run_case(load_case(case), write=False)
     assert isinstance(res.error, CaseError) and res.error.key == "verdict.floquet"
     assert "period 3" in str(res.error)
+
+
+def test_exponents_of_L_F_are_roots_of_the_monodromy():
+    """Independent of the Fourier basis: an exponent λ of L_F (θ = 0) is one for which
+    F_xx p'' + 2λ F_xy p' + λ² F_yy p = 0 has a P-periodic solution, i.e. det(M(λ) − I) = 0
+    for the monodromy matrix M of the ODE over one period (integrated to 1e-12). At the lowest
+    resolved exponents of a rotating fabric that are not Laplacian ones (±k_n), all real, the
+    real determinant changes sign within 1e-7 (relative) of the Fourier value."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    P = 2.0
+    fab = rotating(10, P)
+    out = floquet.analyse(floquet.periodic_profile(fab, P, samples=1024), 32)
+
+    def gap(lam: float) -> float:
+        def rhs(x, u):
+            F = fab.evaluate(np.array([[x, 0.0]])).F[0]
+            return [u[1], -(2 * lam * F[0, 1] * u[1] + lam**2 * F[1, 1] * u[0]) / F[0, 0]]
+        M = np.column_stack([solve_ivp(rhs, (0, P), np.array(u0, float), method="DOP853",
+                                       rtol=1e-12, atol=1e-14).y[:, -1]
+                             for u0 in ([1, 0], [0, 1])])
+        return float(np.linalg.det(M - np.eye(2)))
+
+    k = 2 * np.pi * np.arange(1, 40) / P
+    lams = [complex(*e["exponent"]) for e in out["lowest"]]
+    lams = [lam for lam in lams if np.abs(np.abs(lam) - k).min() > 1e-6][:4]
+    assert len(lams) >= 3
+    for lam in lams:
+        assert abs(lam.imag) <= 1e-10 * abs(lam)
+        a, b = sorted([lam.real * (1 - 1e-7), lam.real * (1 + 1e-7)])
+        root = brentq(gap, a, b, xtol=1e-14)
+        assert abs(root - lam.real) <= 1e-7 * abs(lam), (lam, root)
