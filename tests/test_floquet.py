@@ -261,3 +261,19 @@ def test_exponents_of_L_F_are_roots_of_the_monodromy():
         a, b = sorted([lam.real * (1 - 1e-7), lam.real * (1 + 1e-7)])
         root = brentq(gap, a, b, xtol=1e-14)
         assert abs(root - lam.real) <= 1e-7 * abs(lam), (lam, root)
+
+
+def test_a_fabric_periodic_in_y_is_the_transposed_problem():
+    """axis = "y": F(y) is analysed in the frame (s, t) = (y, x); the spectrum of the fabric
+    with x and y exchanged (F_xx ↔ F_yy) along x is the same."""
+    P = 2.0
+    fx = rotating(10, P)
+    fy = Formula(lambda x, y: fx.f[2](y, x), lambda x, y: fx.f[1](y, x),
+                 lambda x, y: fx.f[0](y, x))
+    a = floquet.analyse_fabric(fx, P, modes=24, across=(-1.0, 0.0))
+    b = floquet.analyse_fabric(fy, P, modes=24, axis="y", across=(-1.0, 0.0))
+    assert b["axis"] == "y"
+    np.testing.assert_allclose([e["exponent"] for e in a["lowest"]],
+                               [e["exponent"] for e in b["lowest"]], atol=1e-12)
+    with pytest.raises(FabricError, match="not a function of x alone"):
+        floquet.analyse_fabric(fy, P, modes=24, axis="x")
