@@ -224,10 +224,10 @@ def test_case_errors_name_the_key(tmp_path):
     with pytest.raises(CaseError, match="wavelength"):
         load_case(case)
     del case["verdict"]["floquet"]["wavelength"]
-    case["verdict"]["floquet"]["period"] = 3.0     # the fabric's period is 2
-    res = run_case(load_case(case), write=False)
-    assert isinstance(res.error, CaseError) and res.error.key == "verdict.floquet"
-    assert "period 3" in str(res.error)
+    case["verdict"]["floquet"]["period"] = 3.0     # the fabric's period is 2: refused
+    with pytest.raises(CaseError, match="not a function of x alone with period 3") as info:
+        run_case(load_case(case), write=False)     # by validation, before the run
+    assert info.value.key == "verdict.floquet"
 
 
 def test_exponents_of_L_F_are_roots_of_the_monodromy():

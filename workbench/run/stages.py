@@ -123,14 +123,32 @@ def fabric_report(case: Case, fabric: FabricField, domain: Domain,
     return out
 
 
+def _floquet_frame(case: Case, domain: Domain) -> tuple[tuple, tuple]:
+    """Where the period starts (the bounding box's corner) and the range across the axis."""
+    x0, y0, x1, y1 = domain.bbox
+    return (x0, y0), ((y0, y1) if case.model.verdict.floquet.axis == "x" else (x0, x1))
+
+
+def check_floquet_fabric(case: Case, fabric: FabricField, domain: Domain) -> None:
+    """[verdict.floquet] asks for a fabric periodic along its axis and constant across it:
+    refused before the run when it is not (a coarse sample; the stage samples finely)."""
+    from workbench.continuum.floquet import periodic_profile
+
+    spec = case.model.verdict.floquet
+    origin, across = _floquet_frame(case, domain)
+    try:
+        periodic_profile(fabric, spec.period, spec.axis, origin, across, samples=64)
+    except FabricError as exc:
+        raise CaseError(str(exc), file=case.file, key="verdict.floquet") from None
+
+
 def floquet(case: Case, fabric: FabricField, domain: Domain) -> dict:
     """The Floquet–Bloch spectrum of a fabric periodic along one axis ([verdict.floquet],
     docs/theory.md §6): evidence for the reader; it does not set the verdict."""
     from workbench.continuum.floquet import analyse_fabric
 
     spec = case.model.verdict.floquet
-    x0, y0, x1, y1 = domain.bbox
-    origin, across = ((x0, y0), (y0, y1)) if spec.axis == "x" else ((x0, y0), (x0, x1))
+    origin, across = _floquet_frame(case, domain)
     try:
         return analyse_fabric(fabric, spec.period, spec.modes, spec.axis, tuple(spec.bloch),
                               spec.oscillatory_tolerance, origin, across)

@@ -75,6 +75,8 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: RunStages |
     if domain is not None and fabric is not None:   # numeric work: outside the budget
         classification = run.verdict(domain, fabric) if run else \
             stages.checked_verdict(case, fabric, domain)
+        if case.model.verdict.floquet is not None:
+            stages.check_floquet_fabric(case, fabric, domain)
     if domain is not None:
         with symbolic_budget(budget):
             _load_values_once(case, domain, fabric, run)
