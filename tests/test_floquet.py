@@ -147,7 +147,7 @@ def test_tilted_stripes_approach_the_short_wave_limit(angle):
     out = floquet.analyse_fabric(stripes(0.6, P, angle), P, modes=48, across=(-1.0, 0.0))
     assert out["oscillatory_modes"] == 0
     assert out["short_wave_ratio"] < 0.999
-    assert out["min_decay_ratio"] == pytest.approx(out["short_wave_ratio"], abs=2e-5)
+    assert out["min_decay_ratio"] == pytest.approx(out["short_wave_ratio"], abs=1e-6)
 
 
 @pytest.mark.parametrize("r, modes", [(10, 32), (100, 96)])
