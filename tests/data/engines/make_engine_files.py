@@ -7,8 +7,9 @@ grains with x < 30, their pair contacts and floor and side-wall contacts) in the
 engine's documentation and source give (cited in the importers' docstrings), so that every
 importer can be compared with lammps-dump on the same grains. What LIGGGHTS and YADE write
 themselves is in the sibling folders beside the inputs that wrote it (liggghts3d, yade3d;
-liggghts2d and yade2d are run by the slow tests). Plain text processing only, independent of stressgeo:
-the tests compare what each importer reads with what lammps-dump reads from the LAMMPS files.
+liggghts2d and yade2d are run by the slow tests). Plain text processing only, independent
+of stressgeo: the tests compare what each importer reads with what lammps-dump reads from
+the LAMMPS files.
 """
 
 from __future__ import annotations
