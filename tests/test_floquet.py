@@ -191,7 +191,9 @@ def test_the_spectrum_converges_in_N():
     lb = np.array([complex(*e["exponent"]) for e in b["lowest"]])
     n = min(len(la), len(lb))
     assert n >= 8
-    assert np.abs(la[:n] - lb[:n]).max() <= 1e-5 * np.abs(lb[:n]).max()
+    # as sets: exponents of equal modulus (±π, ±2π here) may come in either order
+    nearest = np.abs(la[:n, None] - lb[None, :]).min(axis=1)
+    assert nearest.max() <= 1e-5 * np.abs(lb[:n]).max()
 
 
 def test_a_fabric_that_is_not_periodic_is_refused():
