@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 
 #: optional package -> the extra that installs it
-EXTRAS = {"mfem": "mfem", "gmsh": "mfem", "matplotlib": "images", "jinja2": "report",
+EXTRAS = {"mfem": "mfem", "gmsh": "mfem", "matplotlib": "images", "pyvista": "images",
+          "jinja2": "report",
           "selenium": "test", "pandas": "study", "dask": "study", "distributed": "study"}
 
 
@@ -48,7 +49,7 @@ def case_needs(case: dict) -> tuple[str, ...]:
         need += ["mfem", "gmsh"]
     formats = (case.get("output") or {}).get("formats", [])
     if "png" in formats:
-        need.append("matplotlib")
+        need += ["matplotlib", "pyvista"]
     if "html" in formats:
         need.append("jinja2")
     if str((case.get("domain") or {}).get("file", "")).endswith(".geo"):
@@ -87,16 +88,11 @@ CHROMIUM, CHROMEDRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver"
 
 @pytest.fixture(scope="session")
 def chromium_driver_paths() -> tuple[Path, Path]:
-    """Debian's chromium and chromium-driver, installed with apt-get when missing (the HTML
-    reports are checked in a real browser)."""
-    import subprocess
-
-    if not (CHROMIUM.exists() and CHROMEDRIVER.exists()):
-        env = {"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/sbin:/usr/bin:/sbin:/bin"}
-        for cmd in (["apt-get", "update", "-q"],
-                    ["apt-get", "install", "-y", "-q", "chromium", "chromium-driver"]):
-            proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
-            if proc.returncode != 0:
-                pytest.fail(f"{' '.join(cmd)} failed (the HTML tests need Debian's chromium "
-                            f"and chromium-driver): {proc.stderr[-1500:]}")
+    """Debian's chromium and chromium-driver (the HTML reports are checked in a real
+    browser); the test skips, saying how to install them, where they are missing. They are
+    installed by .ci/run, never by the tests."""
+    missing = [str(p) for p in (CHROMIUM, CHROMEDRIVER) if not p.exists()]
+    if missing:
+        pytest.skip(f"needs Debian's chromium and chromium-driver ({', '.join(missing)} "
+                    "missing): apt-get install chromium chromium-driver")
     return CHROMIUM, CHROMEDRIVER

@@ -121,7 +121,7 @@ class MFEMSolution(Solution):
         x = g.x
         cells = (tris[None, :, :] + len(R) * np.arange(d.ne)[:, None, None]).reshape(-1, 3)
         return SampleMesh(x.reshape(-1, 2), [("triangle", cells)], u.ravel(),
-                          stress_from_hessian(hess.reshape(-1, 3)))
+                          stress_from_hessian(hess.reshape(-1, 3)), order=n)
 
 
 def lattice(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -1,7 +1,8 @@
 """Reporter ``html``: index.html in the output folder, and the index page over many runs.
 
-The case page shows the verdict with its basis, the numbers of report.json in tables, the
-figures the png reporter drew, and the case file (copied beside it as case.toml). Everything is
+The case page shows the verdict and its reasons, the key numbers as formatted tables
+(:mod:`.html_numbers`), the figures the png reporter drew, and the case file (copied beside it
+as case.toml); report.json is linked, not printed. Everything is
 in the page or in its folder: it reads offline. :func:`write_folder_index` (behind
 ``stressgeo report DIR``) builds, from the report.json files under a folder, one page per run
 that lacks it and a table of all runs linked to their pages.
@@ -10,27 +11,16 @@ that lacks it and a table of all runs linked to their pages.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from workbench import Reporter, __version__, hookimpl
 from workbench.errors import ReportError
 from workbench.services.outputs import atomic_write_text
 
+from .html_numbers import fmt, key_sections, verdict_of
 from .html_templates import CASE_PAGE, INDEX_PAGE, STYLE
 from .json_report import _clean
 from .png_report import FIGURES
-
-SECTION_TITLES = {
-    "domain": "domain", "classification": "verdict numbers", "fabric": "fabric",
-    "solver": "solver", "errors": "errors against the known solution", "network": "network",
-    "validity": "validity of the continuum premises", "coulomb": "Coulomb inequalities",
-    "discrete": "grain-scale forces", "comparison": "continuum against grains",
-    "boundary_loads": "boundary loads", "figures": "figures", "stages": "seconds per stage",
-}
-#: sections shown elsewhere on the page (or not numbers)
-SKIP = {"stressgeo", "case", "status", "error", "verdict"}
-MAX_INLINE = 6
 
 
 def _env():
@@ -39,79 +29,21 @@ def _env():
     return Environment(autoescape=True, trim_blocks=True, lstrip_blocks=True)
 
 
-def _fmt(v) -> tuple[str, bool]:
-    """A value as table text, and whether it is a number (right-aligned)."""
-    if v is None:
-        return "—", False
-    if isinstance(v, bool):
-        return ("yes" if v else "no"), False
-    if isinstance(v, int):
-        return str(v), True
-    if isinstance(v, float):
-        if v == 0 or not math.isfinite(v):
-            return f"{v:g}", True
-        return (f"{v:.4g}" if 1e-3 <= abs(v) < 1e6 else f"{v:.3e}"), True
-    if isinstance(v, list):
-        if all(isinstance(e, int | float) and not isinstance(e, bool) for e in v):
-            if len(v) <= MAX_INLINE:
-                return "[" + ", ".join(_fmt(e)[0] for e in v) + "]", True
-            return f"{len(v)} values, {_fmt(min(v))[0]} … {_fmt(max(v))[0]}", True
-        if all(isinstance(e, str) for e in v):
-            return "; ".join(v), False
-        return f"{len(v)} entries", False
-    return str(v), False
-
-
-def _row_table(title: str, items: list[dict]) -> dict | None:
-    """A list of flat dicts with the same keys as a table."""
-    if not items or not all(isinstance(e, dict) for e in items):
-        return None
-    cols = list(items[0])
-    return {"title": title, "columns": cols,
-            "rows": [[_fmt(e.get(c))[0] for c in cols] for e in items]}
-
-
-def _flatten(d: dict, prefix: str, rows: list, tables: list, depth: int = 0) -> None:
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and depth < 2:
-            _flatten(v, key + ".", rows, tables, depth + 1)
-        elif isinstance(v, list) and v and all(isinstance(e, dict) for e in v):
-            t = _row_table(key, v)
-            if t is not None:
-                tables.append(t)
-        else:
-            text, num = _fmt(v)
-            rows.append((key, text, num))
-
-
-def sections(report: dict) -> list[dict]:
-    """The report's sections as key/value rows and tables, in the report's order."""
-    out = []
-    for name, value in report.items():
-        if name in SKIP or not isinstance(value, dict):
-            continue
-        rows, tables = [], []
-        _flatten({k: v for k, v in value.items() if k != "reasons"}, "", rows, tables)
-        out.append({"title": SECTION_TITLES.get(name, name.replace("_", " ")), "rows": rows,
-                    "tables": tables})
-    return out
-
-
 def case_page(report: dict, folder: Path, figures: list[str], case_text: str | None,
               coming: tuple[str, ...] = ()) -> str:
     """The HTML of a run's page from its report and the figure files beside it (``coming``:
     files the run writes after the page)."""
-    cls = report.get("classification") or {}
     files = [f for f in ("report.json", "solution.vtu", "case.toml")
              if (folder / f).exists() or f in coming]
+    verdict, reasons, blocks = verdict_of(report)
+    case = report.get("case") if isinstance(report.get("case"), dict) else {}
     return _env().from_string(CASE_PAGE).render(
-        style=STYLE, name=report.get("case", {}).get("name", folder.name),
-        description=report.get("case", {}).get("description"),
+        style=STYLE, name=case.get("name", folder.name), description=case.get("description"),
         failed=report.get("status") == "failed", error=report.get("error"),
-        verdict=report.get("verdict"), reasons=cls.get("reasons", []), files=files,
-        figures=[{"name": n, "file": f"{n}.png", "caption": FIGURES[n]} for n in figures],
-        sections=sections(report), case_text=case_text, version=__version__)
+        verdict=verdict, reasons=reasons, verdict_blocks=blocks, files=files,
+        figures=[{"name": n, "file": f"{n}.png", "caption": FIGURES.get(n, n)}
+                 for n in figures],
+        sections=key_sections(report), case_text=case_text, version=__version__)
 
 
 def _figures_in(folder: Path, names=None) -> list[str]:
@@ -154,7 +86,7 @@ def _total_seconds(report: dict) -> float | None:
     return sum(v for v in st.values() if isinstance(v, int | float)) if st else None
 
 
-INDEX_COLUMNS = ["case", "status", "verdict", "psi_l2_rel", "sigma_l2_rel",
+INDEX_COLUMNS = ["folder", "case", "status", "verdict", "psi_l2_rel", "sigma_l2_rel",
                  "vs grains (rel. L2)", "unknowns", "seconds"]
 
 
@@ -182,16 +114,17 @@ def write_folder_index(folder: str | Path) -> Path:
             case = run / "case.toml"
             text = case.read_text(encoding="utf-8") if case.is_file() else None
             atomic_write_text(page, case_page(report, run, _figures_in(run), text))
-        errors = report.get("errors") or {}
-        comp = report.get("comparison") or {}
-        solver = report.get("solver") or {}
+        errors, comp, solver = (report.get(k) if isinstance(report.get(k), dict) else {}
+                                for k in ("errors", "comparison", "solver"))
         values = [errors.get("psi_l2_rel"), errors.get("sigma_l2_rel"),
                   comp.get("sigma_l2_rel"), solver.get("dofs"), _total_seconds(report)]
-        runs.append({"name": report.get("case", {}).get("name", run.name),
+        verdict, _, _ = verdict_of(report)
+        runs.append({"name": (report.get("case") or {}).get("name", run.name),
+                     "folder": run.relative_to(folder).as_posix(),
                      "link": page.relative_to(folder).as_posix(),
                      "status": report.get("status", "?"),
-                     "verdict": report.get("verdict") or "—",
-                     "cells": [_fmt(v)[0] for v in values]})
+                     "verdict": verdict or "—",
+                     "cells": [fmt(v)[0] for v in values]})
     if reports == [folder / "report.json"]:
         return folder / "index.html"
     html = _env().from_string(INDEX_PAGE).render(

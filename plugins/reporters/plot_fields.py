@@ -94,9 +94,11 @@ class Scene:
     def name(self) -> str:
         return self.result.case.name
 
-    def map(self, fig, ax, values, group, label, title, signed=True, raster=None):
+    def map(self, fig, ax, values, group, label, title, signed=True, raster=None,
+            reference=0.0, cap=None):
         raster = raster or self.raster
-        scale = choose_scale(values, group, self.cmaps, signed=signed)
+        scale = choose_scale(values, group, self.cmaps, signed=signed, reference=reference,
+                             cap=cap)
         return draw_map(fig, ax, raster, raster.image(values), scale, label, title,
                         self.domain, self.loaded)
 
@@ -182,12 +184,16 @@ def stress_figure(scene: Scene):
     tau = np.hypot(0.5 * (s[:, 0] - s[:, 1]), s[:, 2])
     fig, axes = new_figure(6, 2, scene.aspect, scene.width_in,
                            f"{scene.name}: continuum stress (compression positive)")
+    # each component is judged against the size of the whole stress: a σxy of round-off
+    # beside an O(1) σxx is stated as zero, not painted
+    ref = float(np.nanmax(np.abs(s))) if np.isfinite(s).any() else 0.0
     for ax, (k, c) in zip(axes, enumerate(("xx", "yy", "xy")), strict=False):
-        scene.map(fig, ax, s[:, k], "stress", SIGMA[c], SIGMA[c])
-    scene.map(fig, axes[3], p, "stress", r"$p$", r"pressure $p = (\sigma_{xx}+\sigma_{yy})/2$")
+        scene.map(fig, ax, s[:, k], "stress", SIGMA[c], SIGMA[c], reference=ref)
+    scene.map(fig, axes[3], p, "stress", r"$p$", r"pressure $p = (\sigma_{xx}+\sigma_{yy})/2$",
+              reference=ref)
     scene.map(fig, axes[4], tau, "shear", r"$\tau$",
               r"maximum shear $\tau = \sqrt{(\sigma_{xx}-\sigma_{yy})^2/4+\sigma_{xy}^2}$",
-              signed=False)
+              signed=False, reference=ref)
     _blank_map(fig, axes[5], scene, "principal stresses (black compression, blue tension)")
     _crosses(axes[5], scene)
     return fig
@@ -251,18 +257,32 @@ def psi_figure(scene: Scene, discrete=None):
                           scene.width_in * 0.45))
     fig.suptitle(f"{scene.name}: Airy stress function ψ", fontsize=12)
     ax = fig.add_subplot(1, cols, 1, projection="3d")
+    from .pv_cells import remove_gauge
+
     coarse = raster_for(scene.domain, 70)
-    v = coarse.image(scene.sampler.at(coarse.points)(scene.sample_mesh.psi))
+    # each ψ less its own least-squares affine part (the gauge, which carries no stress)
+    v, _ = remove_gauge(coarse.points, scene.sampler.at(coarse.points)(scene.sample_mesh.psi))
+    v = coarse.image(v)
+    if discrete is not None:
+        polys, _ = discrete
+        flat = np.concatenate(polys)
+        dz, _ = remove_gauge(flat[:, :2], flat[:, 2])
+        cuts = np.cumsum([len(q) for q in polys])[:-1]
+        polys = [np.column_stack([q[:, :2], z]) for q, z in zip(polys, np.split(dz, cuts),
+                                                                  strict=True)]
+        heights = np.array([float(np.mean(q[:, 2])) if np.isfinite(h) else np.nan
+                            for q, h in zip(polys, discrete[1], strict=True)])
+        discrete = (polys, heights)
     X, Y = np.meshgrid(coarse.xs, coarse.ys)
-    scale = choose_scale(v, "psi", scene.cmaps, signed=False)   # ψ is defined up to an affine map
+    scale = choose_scale(v, "psi", scene.cmaps, signed=False)
     ax.plot_surface(X, Y, np.ma.masked_invalid(v), cmap=scale.cmap, vmin=scale.vmin,
                     vmax=scale.vmax, linewidth=0, antialiased=False, rstride=1, cstride=1)
-    _axes3d(ax, "continuum ψ (up to an affine function)", scene.aspect)
+    _axes3d(ax, "continuum ψ less its affine part", scene.aspect)
     if discrete is not None:
         ax2 = fig.add_subplot(1, 2, 2, projection="3d")
         _discrete_surface(ax2, discrete, scale)
-        _axes3d(ax2, f"discrete ψ ({int(np.isfinite(discrete[1]).sum())} loop facets)",
-                scene.aspect)
+        _axes3d(ax2, f"grains' ψ less its affine part ({int(np.isfinite(discrete[1]).sum())} "
+                "loop facets)", scene.aspect)
     fig.subplots_adjust(left=0.02, right=0.98, bottom=0.04, top=0.9, wspace=0.05)
     return fig
 
@@ -287,8 +307,7 @@ def _discrete_surface(ax, discrete, scale) -> None:
         return
     verts = [polys[k] for k in keep]
     h = np.array([heights[k] for k in keep])
-    lo, hi = float(h.min()), float(h.max())
-    norm = mpl.colors.Normalize(lo, hi if hi > lo else lo + 1)
+    norm = mpl.colors.Normalize(scale.vmin, scale.vmax)   # the continuum's scale
     coll = Poly3DCollection(verts, facecolors=mpl.colormaps[scale.cmap](norm(h)),
                             edgecolors="none")
     ax.add_collection3d(coll)
@@ -351,9 +370,11 @@ def verdict_figure(scene: Scene):
               r"type: $\lambda_{min}/\lambda_{max}$ of F ($\leq 0$: not elliptic)", raster=raster)
     kl = maps["k_star"] * L / (2 * np.pi)
     regions = maps.get("prediction_region")
+    # k* L/2π counts wavelengths across the domain: judged against one, a k* of round-off
+    # (1e-14) is stated as zero instead of painted as stripes
     scene.map(fig, axes[1], kl, "wavenumber", r"$k^* L/2\pi$",
               r"dispersion: $k^* L/2\pi$" + (" and its regions" if regions is not None else ""),
-              signed=False, raster=raster)
+              signed=False, raster=raster, reference=1.0)
     if regions is not None:
         _regions(axes[1], raster, regions)
     if coulomb is not None:
@@ -362,7 +383,8 @@ def verdict_figure(scene: Scene):
         _contour_zero(axes[2], scene.fabric_raster, coulomb)
         mobilised = mohr_coulomb_mobilised(scene)
         scene.map(fig, axes[3], mobilised, "mobilised", "mobilised friction",
-                  "Mohr–Coulomb: mobilised friction (> 1 violated)", signed=False)
+                  "Mohr–Coulomb: mobilised friction (> 1 violated)", signed=False,
+                  cap=MOBILISED_CAP)
         _contour_level(axes[3], scene.raster, mobilised, 1.0)
     return fig
 
@@ -392,6 +414,12 @@ def _contour_zero(ax, raster: Raster, values) -> None:
 
 def _contour_level(ax, raster: Raster, values, level: float) -> None:
     img = raster.image(values)
+    finite = img[np.isfinite(img)]
+    if finite.size == 0:
+        return
+    # +inf (mobilised friction where the mean stress is tensile) lies beyond any level
+    img = np.where(np.isposinf(img), max(2.0 * float(finite.max()), 2.0 * abs(level) + 1.0),
+                   img)
     if np.nanmin(img) < level < np.nanmax(img):
         ax.contour(raster.xs, raster.ys, img, levels=[level], colors="black", linewidths=0.9)
 
@@ -399,7 +427,7 @@ def _contour_level(ax, raster: Raster, values, level: float) -> None:
 def mohr_coulomb_mobilised(scene: Scene) -> np.ndarray:
     """(σ1 - σ2)/((σ1 + σ2) sin φ) with tan φ = μ at the raster points: 1 on the Mohr–Coulomb
     envelope, above 1 where it is violated (theory.md §8); inf where the mean stress is not
-    compressive. Capped at 2 so that the violated part reads on the colour bar."""
+    compressive. Not capped: the map's scale stops at :data:`MOBILISED_CAP` and says so."""
     mu = scene.result.extra["coulomb"]["mu"]
     s = scene.stress
     dev = np.hypot(0.5 * (s[:, 0] - s[:, 1]), s[:, 2])
@@ -407,7 +435,11 @@ def mohr_coulomb_mobilised(scene: Scene) -> np.ndarray:
     sin_phi = mu / np.sqrt(1.0 + mu * mu)
     with np.errstate(divide="ignore", invalid="ignore"):
         mob = np.where(mean > 0, dev / (sin_phi * mean), np.inf)
-    return np.minimum(mob, 2.0)
+    return mob
+
+
+#: the mobilised-friction map's scale ends here (twice the envelope), marked as clipped
+MOBILISED_CAP = 2.0
 
 
 def coulomb_margin(scene: Scene, raster: Raster):

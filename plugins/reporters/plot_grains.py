@@ -76,10 +76,10 @@ def network_figure(result, width_in: float = 11.0, cmaps: dict | None = None):
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     sizes = net.loop_z.astype(int)
-    zs = np.arange(max(sizes.min(), 3), min(sizes.max(), 12) + 1)
+    zs = np.unique(sizes)                  # every size present gets a colour and a legend line
     cmap = mpl.colormaps[(cmaps or {}).get("loops", DEFAULT_CMAPS["loops"][0])]
     cmap = cmap.resampled(max(len(zs), 2))
-    shade = np.clip(sizes, zs[0], zs[-1]) - zs[0]
+    shade = np.searchsorted(zs, sizes)
     loops = PatchCollection([Polygon(p, closed=True) for p in _loop_polygons(net)],
                             facecolors=cmap(shade), edgecolors="none", alpha=0.7, zorder=1)
     ax.add_collection(loops)
@@ -107,8 +107,9 @@ def network_figure(result, width_in: float = 11.0, cmaps: dict | None = None):
         _draw_wall(ax, wall, (x0, y0, x1, y1))
     if result.domain is not None:
         draw_outline(ax, result.domain)
-    handles = [Line2D([], [], color=cmap(k), lw=6, alpha=0.7, label=f"{z}-contact loops")
-               for k, z in enumerate(zs) if (sizes == z).any()]
+    handles = [Line2D([], [], color=cmap(k), lw=6, alpha=0.7,
+                      label=f"{z}-contact loops ({int((sizes == z).sum())})")
+               for k, z in enumerate(zs)]
     if forces is not None:
         handles.append(Line2D([], [], color="black", lw=3.5 * lw,
                               label=f"contact, |f| ≥ {top:.3g} (width ∝ |f|)"))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plot_scale import Scale, format_value
+from .plot_scale import Scale, constant_text, describe_clip, scale_ticks
 
 INVALID_COLOUR = "#c8c8c8"
 LOADED_COLOUR = "#222222"
@@ -162,27 +162,37 @@ def draw_map(fig, ax, raster: Raster, image: np.ndarray, scale: Scale, label: st
 
     cmap = mpl.colormaps[scale.cmap].copy()
     cmap.set_bad((1, 1, 1, 0))
-    invalid = raster.inside & ~np.isfinite(image)
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_aspect("equal")
     cax = colour_axis(fig, ax)
+    shown = image
     if scale.constant is not None or scale.empty:
         fill = np.where(raster.inside & np.isfinite(image), 1.0, np.nan)
         im = ax.imshow(fill, origin="lower", extent=raster.extent, cmap="Greys", vmin=0,
                        vmax=8, interpolation="nearest")
-        text = "no value" if scale.empty else f"{label} = {format_value(scale.constant)}"
-        ax.text(0.5, 0.5, text + ("" if scale.empty else "\neverywhere"), ha="center",
-                va="center", transform=ax.transAxes, fontsize=11,
-                bbox={"facecolor": "white", "edgecolor": "#888888", "alpha": 0.9})
+        text = constant_text(label, scale)
+        ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes,
+                fontsize=10, bbox={"facecolor": "white", "edgecolor": "#888888", "alpha": 0.9})
         cax.axis("off")
+        im.stressgeo_text = text
     else:
-        im = ax.imshow(np.ma.masked_invalid(image), origin="lower", extent=raster.extent,
+        if scale.extend != "neither":      # clipped values (infinite ones too) take the end
+            shown = np.where(raster.inside & ~np.isnan(image),
+                             np.clip(image, scale.vmin, scale.vmax), np.nan)
+        im = ax.imshow(np.ma.masked_invalid(shown), origin="lower", extent=raster.extent,
                        cmap=cmap, norm=_norm(scale), interpolation="bilinear")
         bar = fig.colorbar(im, cax=cax, extend=scale.extend)
-        bar.set_label(label)
+        bar.set_label(label, labelpad=2)
+        if scale.centred:               # both slopes of a two-slope bar ticked
+            bar.set_ticks(scale_ticks(scale))
         bar.ax.tick_params(labelsize=8)
+        clip = describe_clip(scale)
+        if clip:                        # the title says what the arrow hides
+            ax.set_title(f"{title}\n{clip}", fontsize=9)
+        im.stressgeo_clip = clip
+    invalid = raster.inside & ~np.isfinite(shown)
     if invalid.any():
         from matplotlib.patches import Patch
 
@@ -215,6 +225,6 @@ def new_figure(panels: int, cols: int, aspect: float, width_in: float, title: st
     for ax in axes[panels:]:
         ax.remove()
     fig.suptitle(title, fontsize=12)
-    fig.subplots_adjust(left=0.07, right=0.95, bottom=0.7 / height, top=1 - 0.7 / height,
+    fig.subplots_adjust(left=0.07, right=0.92, bottom=0.7 / height, top=1 - 0.7 / height,
                         wspace=0.3, hspace=1.0 / (map_w * aspect))
     return fig, list(axes[:panels])

@@ -37,6 +37,8 @@ def _cmd_run(args) -> int:
     from workbench.run.runner import run_case
 
     case = load_case(args.case)
+    if args.formats:
+        case = with_formats(case, args.formats)
     with stage_status(None if not args.quiet else False) as on_stage:
         result = run_case(case, out=args.out, on_stage=on_stage, cache=not args.no_cache)
     outdir = case.output_dir(args.out).resolve()
@@ -65,6 +67,21 @@ def _cmd_run(args) -> int:
         _report_error(result.error, args.debug)
         return result.error.exit_code
     return 0
+
+
+def with_formats(case, formats: str):
+    """The case with ``--formats`` (comma-separated) in place of its [output] formats; the
+    option tables of formats no longer written are dropped, the others kept."""
+    import copy
+
+    wanted = [f.strip() for f in formats.split(",") if f.strip()]
+    raw = copy.deepcopy(case.raw)
+    out = raw.setdefault("output", {})
+    for name in list(out):
+        if isinstance(out[name], dict) and name not in wanted:
+            del out[name]
+    out["formats"] = wanted
+    return load_case(raw, file=case.file, base_dir=case.base_dir, registry=case.registry)
 
 
 def _cmd_check(args) -> int:
@@ -112,7 +129,8 @@ def _cmd_report(args) -> int:
 
 
 EXAMPLES = {
-    "run": "example:\n  stressgeo run cases/demo.toml --out out/demo",
+    "run": "examples:\n  stressgeo run cases/demo.toml --out out/demo\n"
+           "  stressgeo run cases/verdict-stripes.toml --formats json,png,html",
     "check": "example:\n  stressgeo check cases/aniso-mms.toml",
     "report": "example:\n  stressgeo report out",
     "plugins": "example:\n  stressgeo plugins --json > plugins.json",
@@ -168,6 +186,9 @@ def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
     r.add_argument("--out", help="output folder (default: [output] dir of the case)")
     r.add_argument("--no-cache", action="store_true",
                    help="recompute every stage: neither read nor write the stage cache")
+    r.add_argument("--formats", metavar="LIST",
+                   help="comma-separated output formats in place of the case's [output] "
+                        "formats, e.g. json,png,html")
     r.set_defaults(func=_cmd_run)
     c = _sub(sub, "check", "validate a case file without running it")
     c.add_argument("case", help="the case file (TOML)")

@@ -28,6 +28,10 @@ class SampleMesh:
     cells: list[tuple[str, np.ndarray]]     # meshio cell blocks, e.g. ("triangle", (M, 3))
     psi: np.ndarray
     stress: np.ndarray                      # (N, 3)
+    #: > 1: the points come in one block per element, the lattice (i/n, j/n), i + j ≤ n
+    #: (j slowest) of its reference triangle mapped by the element map, so that pictures can
+    #: draw each element as a Lagrange cell of this order (curved edges and all)
+    order: int = 1
 
 
 @dataclass

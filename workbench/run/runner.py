@@ -281,6 +281,8 @@ class Runner:
             if fmt != "json" and result.domain is None:
                 continue   # the run failed before it had a domain: only report.json says why
             reporter = self.registry.get("reporter", fmt)()
+            if self.on_stage is not None:       # the status line names the reporter
+                self.on_stage(f"report:{fmt}")
             t0 = time.perf_counter()
             try:
                 written += reporter.write(result, staged.path,
