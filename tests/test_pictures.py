@@ -1,5 +1,6 @@
-"""Figures and HTML pages: every figure rendered with no display for four kinds of case, each
-PNG checked for its size and content, the run's stderr checked for display warnings, and the
+"""Figures and HTML pages: every figure rendered with no display for four kinds of case (the
+fields and the packing by pyvista off-screen, the charts by matplotlib), each PNG checked for
+its size and content, the run's stderr checked for VTK and display lines, and the
 colour-scale and glyph arithmetic checked against exact values."""
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ import pytest
 
 from tests.conftest import ROOT, read_case
 
-pytestmark = pytest.mark.requires("matplotlib", "jinja2")
+pytestmark = pytest.mark.requires("matplotlib", "pyvista", "jinja2")
 
 WIDTH, DPI = 900, 100
-LINE_PLOTS = {"probe", "bands", "saint_venant"}
+LINE_PLOTS = {"probe", "bands", "saint_venant", "point_load"}
 #: figures whose fields are all constant (the point-load case's isotropic, uniform fabric):
 #: stated as values on grey, so few colours
 CONSTANT = {("probe", "fabric"), ("probe", "verdict")}
@@ -27,7 +28,7 @@ CONSTANT = {("probe", "fabric"), ("probe", "verdict")}
 EXPECTED = {
     "demo": {"fabric", "psi", "stress", "verdict"},
     "packing": {"network", "fabric", "verdict"},
-    "probe": {"fabric", "psi", "stress", "verdict", "probe"},
+    "probe": {"fabric", "psi", "stress", "verdict", "probe", "point_load"},
     "discrete": {"network", "fabric", "psi", "stress", "verdict", "comparison", "bands"},
 }
 
@@ -60,6 +61,9 @@ def render_all(root: str) -> None:
         case = load_case(raw, base_dir=ROOT / "cases", file=f"{name}.toml")
         result = run_case(case, out=Path(root) / name)
         assert result.ok, result.error
+    # what drew the fields: VTK loaded in this process, with an off-screen window class
+    print("window", os.environ.get("VTK_DEFAULT_OPENGL_WINDOW"),
+          "vtk-loaded", "vtkmodules.vtkRenderingOpenGL2" in sys.modules)
 
 
 def _quiet_env() -> dict:
@@ -84,9 +88,19 @@ def rendered(tmp_path_factory):
 
 def test_render_is_quiet(rendered):
     _, stdout, stderr = rendered
+    assert stderr == "", stderr[-2000:]
+    report = stdout.lower().replace("window vtk", "window ").replace("vtk-loaded", "")
     for word in ("vtk", "x server", "display", "warn", "error", "traceback"):
-        assert word not in stderr.lower(), stderr[-2000:]
-        assert word not in stdout.lower(), stdout[-2000:]
+        assert word not in report, stdout[-2000:]
+
+
+def test_fields_were_drawn_by_pyvista_off_screen(rendered):
+    """The run loaded VTK and rendered through an off-screen window class (EGL, or OSMesa)."""
+    _, stdout, _ = rendered
+    line = next(s for s in stdout.splitlines() if s.startswith("window "))
+    _, window, _, loaded = line.split()
+    assert window in ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
+    assert loaded == "True"
 
 
 def _pixels(path: Path) -> np.ndarray:
@@ -311,11 +325,32 @@ def test_case_page_in_chromium(rendered, browser, case):
     assert {src.removesuffix(".png") for src, _, _ in images} == EXPECTED[case]
     for src, complete, width in images:
         assert complete and width > 0, f"{case}: {src} did not load"
+    from stressgeo_plugins.reporters.html_numbers import verdict_of
+
+    label, reasons, _ = verdict_of(report)      # the report's verdict, read as the page does
     verdict = browser.find_element("id", "verdict").text
-    assert report["verdict"] in ("elliptic", "hyperbolic")
-    assert verdict == f"verdict: {report['verdict']}"
+    assert label in ("elliptic", "hyperbolic")
+    assert verdict == f"verdict: {label}"
     basis = browser.find_element("id", "basis").text
-    assert report["classification"]["reasons"][0] in basis
+    assert reasons and reasons[0] in basis
+    # the verdict and its reasons come before the numbers, which come before the figures
+    order = browser.execute_script(
+        "const y = id => document.getElementById(id).getBoundingClientRect().top;"
+        "return [y('verdict'), y('numbers'), document.images.length ? "
+        "document.images[0].getBoundingClientRect().top : 1e9];")
+    assert order == sorted(order), order
+    # key numbers as tables, each fitting the page's width; report.json linked, not printed
+    tables = browser.execute_script(
+        "return Array.from(document.querySelectorAll('#numbers table')).map(t => "
+        "[t.rows.length, t.getBoundingClientRect().right <= window.innerWidth + 1])")
+    assert len(tables) >= 3 and all(rows >= 1 and fits for rows, fits in tables), tables
+    numbers = browser.find_element("id", "numbers").text
+    assert "{'" not in numbers and "maps." not in numbers
+    if "solver" in report:
+        assert str(report["solver"]["dofs"]) in numbers
+    width = browser.execute_script("return document.documentElement.scrollWidth <= "
+                                   "window.innerWidth + 1")
+    assert width, "the page scrolls sideways"
     case_text = browser.find_element("id", "case-file").text
     assert f'"{case}"' in case_text and "fabric" in case_text
     body = browser.find_element("tag name", "body").text
@@ -341,14 +376,17 @@ def test_folder_index_lists_every_run(rendered, browser):
     rows = browser.find_elements("css selector", "#runs tr")[1:]
     assert len(rows) == len(EXPECTED)
     seen = {}
-    for row in rows:
+    for row in rows:          # one row per output folder, named by the folder
         link = row.find_element("tag name", "a")
         seen[link.text] = (row.find_element("class name", "verdict-cell").text,
                            link.get_attribute("href"))
+    assert len(seen) == len(rows)
     for case in EXPECTED:
         report = json.loads((root / case / "report.json").read_text())
+        from stressgeo_plugins.reporters.html_numbers import verdict_of
+
         verdict, href = seen[case]
-        assert verdict == report["verdict"]
+        assert verdict == verdict_of(report)[0]
         assert href == (root / case / "index.html").as_uri()
     _assert_local(_requests(browser))
     missing = subprocess.run([sys.executable, "-m", "workbench.cli.main", "report",
@@ -438,4 +476,4 @@ def test_mohr_coulomb_mobilised_friction_closed_form():
     scene.__dict__["stress"] = np.array([[2.0, 1.0, 0.0], [s1, 1.0, 0.0], [1.0, s1, 0.0],
                                          [1.0, 1.0, 0.0], [-1.0, -1.0, 0.0]])
     got = mohr_coulomb_mobilised(scene)
-    assert got == pytest.approx([0.5 / (sin_phi * 1.5), 1.0, 1.0, 0.0, 2.0])
+    assert got == pytest.approx([0.5 / (sin_phi * 1.5), 1.0, 1.0, 0.0, np.inf])

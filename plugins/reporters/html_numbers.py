@@ -13,11 +13,12 @@ import math
 
 #: sections in page order: key -> title
 SECTIONS = {
-    "solver": "solve", "errors": "errors against the known solution", "network": "network",
-    "fabric": "fabric", "domain": "domain", "comparison": "continuum against grains",
-    "discrete": "grain-scale forces", "validity": "validity of the continuum premises",
-    "coulomb": "Coulomb inequalities", "boundary_loads": "boundary loads",
-    "classification": "verdict numbers", "floquet": "Floquet", "stages": "seconds per stage",
+    "classification": "verdict numbers", "solver": "solve",
+    "errors": "errors against the known solution", "comparison": "continuum against grains",
+    "discrete": "grain-scale forces", "floquet": "Floquet", "network": "network",
+    "fabric": "fabric", "validity": "validity of the continuum premises",
+    "coulomb": "Coulomb inequalities", "boundary_loads": "boundary loads", "domain": "domain",
+    "stages": "seconds per stage",
 }
 #: never a table row: shown elsewhere, per-sample maps, or not numbers
 SKIP_KEYS = {"maps", "reasons", "stressgeo", "case", "status", "error", "figures", "files",
@@ -121,9 +122,9 @@ def _value_with_interval(v, block: dict, key: str) -> tuple[str, bool]:
 
 
 def rows_of(block: dict, prefix: str = "", depth: int = 0) -> list[tuple[str, str, bool]]:
-    """(key, text, numeric) rows of a block's scalars, nested dicts flattened with dotted
-    keys (two levels), lists of records and maps left out (they get tables, or stay in
-    report.json)."""
+    """(key, text, numeric) rows of a block's scalars and short lists, a nested dict
+    flattened with dotted keys (one level); lists of records get tables; maps, samples and
+    deeper blocks stay in report.json."""
     rows = []
     for k, v in block.items():
         if k in SKIP_KEYS or _is_interval_key(k, block):
@@ -133,12 +134,13 @@ def rows_of(block: dict, prefix: str = "", depth: int = 0) -> list[tuple[str, st
         if text is not None:
             rows.append((key, text, num))
         elif isinstance(v, dict):
-            if depth < 2 and not _records_dict(v):
+            # one level of nesting reads as a key; deeper blocks stay in report.json
+            if depth < 1 and not _records_dict(v):
                 rows += rows_of(v, key + ".", depth + 1)
         elif isinstance(v, list) and v and all(isinstance(e, dict) for e in v):
             continue
-        elif isinstance(v, list) and len(v) > 4 * MAX_INLINE:
-            continue          # a long sample: report.json has it
+        elif isinstance(v, list) and len(v) > MAX_INLINE:
+            continue          # a sample, not a key number: report.json has it
         else:
             text, num = fmt(v)
             rows.append((key, text, num))
@@ -186,7 +188,7 @@ def _tables_in(block: dict, prefix: str, depth: int = 0) -> list[dict]:
             t = record_table(key, v, "name")
             if t:
                 out.append(t)
-        elif isinstance(v, dict) and depth < 2:
+        elif isinstance(v, dict) and depth < 1:
             out += _tables_in(v, key + ".", depth + 1)
     return out
 

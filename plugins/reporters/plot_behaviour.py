@@ -6,6 +6,8 @@ is exactly what the verdict read."""
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 COLOURS = {"continuum": "#1b9e77", "grains": "#d95f02"}
@@ -30,7 +32,8 @@ def _fit_curve(fit: dict, z: np.ndarray) -> np.ndarray | None:
                                             for k in ("beta", "w0", "c")):
         return None
     b, w0, c = fit["beta"], fit["w0"], fit["c"]
-    return np.sqrt(w0 ** 2 + ((c * z) ** (2 * b) if b > 0 else 0.0))
+    growth = (c * z) ** (2 * b) if b > 0 else np.zeros_like(z)
+    return np.sqrt(w0 ** 2 + growth)
 
 
 def point_load_figure(report: dict, name: str, width_in: float = 11.0):
@@ -69,20 +72,20 @@ def point_load_figure(report: dict, name: str, width_in: float = 11.0):
         ax1.invert_yaxis()
         ax1.set_xlabel("offset from the load along the loaded side")
         ax1.set_ylabel("depth z")
-        ax1.set_title(f"{medium}: {t.get('label', '')}"[:90], fontsize=9)
+        ax1.set_title(textwrap.fill(f"{medium}: {t.get('label', '')}", 90), fontsize=8)
         ax1.legend(fontsize=7, loc="lower right")
         w = np.array([np.mean(r["widths"]) if r.get("widths") else np.nan for r in rows])
         ok = np.isfinite(w) & (w > 0) & (z > 0)
-        ax2.loglog(z[ok], w[ok], "o", color=colour, label="mean peak width (FWHM)")
+        ax2.plot(z[ok], w[ok], "o", color=colour, label="mean peak width (FWHM)")
         fit = n.get("width_fit")
         curve = _fit_curve(fit, z[ok])
         if curve is not None and ok.any():
-            ax2.loglog(z[ok], curve, "-", color=colour,
+            ax2.plot(z[ok], curve, "-", color=colour,
                        label=f"fit w² = w0² + (c z)^(2β), β = {fit['beta']:.2f}")
         ax2.set_xlabel("depth z")
         ax2.set_ylabel("width")
         ax2.set_title(f"{medium}: indicates {t.get('indicates') or 'nothing'}", fontsize=9)
-        ax2.grid(True, which="both", alpha=0.3)
+        ax2.grid(True, alpha=0.3)
         if ax2.lines:
             ax2.legend(fontsize=7)
         drawn.append({"medium": medium, "peaks": len(xs), "widths": w[ok].tolist()})

@@ -179,7 +179,11 @@ def bands_figure(report: dict, name: str, width_in: float = 7.0):
     ax.set_xlabel("distance from the boundary (kernel widths)")
     ax.set_ylabel(r"relative $L^2$ error of $\sigma$")
     ax.set_title(f"{name}: error against the coarse-grained grains, by band", fontsize=11)
-    ax.legend(fontsize=8)
+    # headroom above the bars for the legend, which names every series and covers none
+    tops = [p.get_height() for p in ax.patches if np.isfinite(p.get_height())]
+    if tops:
+        ax.set_ylim(0.0, 1.4 * max(tops))
+    ax.legend(fontsize=8, loc="upper center", ncol=2, framealpha=0.9)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
     return fig

@@ -384,7 +384,7 @@ def verdict_figure(scene: Scene):
         mobilised = mohr_coulomb_mobilised(scene)
         scene.map(fig, axes[3], mobilised, "mobilised", "mobilised friction",
                   "Mohr–Coulomb: mobilised friction (> 1 violated)", signed=False,
-                  cap=MOBILISED_CAP)
+                  cap=mobilised_cap(mobilised))
         _contour_level(axes[3], scene.raster, mobilised, 1.0)
     return fig
 
@@ -404,8 +404,9 @@ def _regions(ax, raster: Raster, codes: np.ndarray) -> None:
         ax.contourf(raster.xs, raster.ys, img, levels=[0.5, 1.5], colors="none",
                     hatches=[hatch])
         ax.contour(raster.xs, raster.ys, img, levels=[0.5], colors=colour, linewidths=1.0)
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.24), ncol=3,
-              fontsize=6.5, frameon=False, handlelength=1.5, columnspacing=0.8)
+    # inside the map: below it, the next row of panels would cover it
+    ax.legend(handles=handles, loc="upper right", fontsize=6.5, framealpha=0.85,
+              handlelength=1.5, title="prediction regions (area)", title_fontsize=6.5)
 
 
 def _contour_zero(ax, raster: Raster, values) -> None:
@@ -427,7 +428,7 @@ def _contour_level(ax, raster: Raster, values, level: float) -> None:
 def mohr_coulomb_mobilised(scene: Scene) -> np.ndarray:
     """(σ1 - σ2)/((σ1 + σ2) sin φ) with tan φ = μ at the raster points: 1 on the Mohr–Coulomb
     envelope, above 1 where it is violated (theory.md §8); inf where the mean stress is not
-    compressive. Not capped: the map's scale stops at :data:`MOBILISED_CAP` and says so."""
+    compressive. Not capped: the map's scale ends at :func:`mobilised_cap` and says so."""
     mu = scene.result.extra["coulomb"]["mu"]
     s = scene.stress
     dev = np.hypot(0.5 * (s[:, 0] - s[:, 1]), s[:, 2])
@@ -438,8 +439,17 @@ def mohr_coulomb_mobilised(scene: Scene) -> np.ndarray:
     return mob
 
 
-#: the mobilised-friction map's scale ends here (twice the envelope), marked as clipped
-MOBILISED_CAP = 2.0
+#: the mobilised-friction map's scale reaches at least 2 (twice the envelope) and at most 10;
+#: beyond (and where the mean stress is tensile: infinite) it is clipped and says so
+MOBILISED_RANGE = (2.0, 10.0)
+
+
+def mobilised_cap(mobilised: np.ndarray) -> float:
+    """Where the mobilised-friction scale ends: the largest finite value, kept within
+    :data:`MOBILISED_RANGE` (so the whole field reads, and the envelope 1 lies on the bar)."""
+    finite = mobilised[np.isfinite(mobilised)]
+    top = float(finite.max()) if finite.size else MOBILISED_RANGE[0]
+    return min(max(top, MOBILISED_RANGE[0]), MOBILISED_RANGE[1])
 
 
 def coulomb_margin(scene: Scene, raster: Raster):

@@ -160,8 +160,7 @@ def draw_map(fig, ax, raster: Raster, image: np.ndarray, scale: Scale, label: st
     """One field map with its colour bar beside it; returns the image artist."""
     import matplotlib as mpl
 
-    cmap = mpl.colormaps[scale.cmap].copy()
-    cmap.set_bad((1, 1, 1, 0))
+    cmap = mpl.colormaps[scale.cmap].with_extremes(bad=(1, 1, 1, 0))
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("x")
     ax.set_ylabel("y")

@@ -158,8 +158,10 @@ def constant_text(label: str, scale: Scale) -> str:
         return "no value"
     text = f"{label} = {format_value(scale.constant)} everywhere"
     if scale.spread > 0:
-        what = "|values| up to" if scale.constant == 0.0 else "varies by"
-        text += f"\n({what} {format_value(scale.spread)}, below {format_value(scale.spread_limit)})"
+        what = "|values| up to" if scale.constant == 0.0 else "range"
+        size = scale.spread_limit / CONSTANT_FRACTION
+        text += (f"\n({what} {format_value(scale.spread)}: below {CONSTANT_FRACTION:g} × "
+                 f"{format_value(size)})")
     return text
 
 

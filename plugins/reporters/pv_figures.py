@@ -78,6 +78,7 @@ class Painter:
         self.title = title
         self.images: list[np.ndarray] = []
         self.panels: list[dict] = []
+        self.view = None
         x0, y0, x1, y1 = scene.domain.bbox
         self.bbox = (x0, y0, x1, y1)
         self.pw = self.width // cols
@@ -98,8 +99,8 @@ class Painter:
 
     def edges(self, p, curves: np.ndarray) -> None:
         if len(curves):
-            p.add_mesh(_polylines(self.pv, curves, 0.005), color="#8a8a8a", line_width=0.6,
-                       opacity=0.6, render=False)
+            p.add_mesh(_polylines(self.pv, curves, 0.005), color="#6e6e6e", line_width=1.0,
+                       render=False)
 
     def text(self, p, title: str, position="upper_edge", size: int | None = None) -> None:
         fit = int(0.95 * self.pw / max(max(len(t) for t in title.splitlines()), 1))
@@ -132,11 +133,7 @@ class Painter:
             drawn["text"] = text
         else:
             ticks = scale_ticks(scale)
-            kw = {}
-            if scale.extend in ("max", "both"):
-                kw["above_color"] = "#3b3b3b"
-            if scale.extend in ("min", "both"):
-                kw["below_color"] = "#9ecae1"
+            kw = clip_colours(scale)
             p.add_mesh(surface, scalars=name, cmap=_lut(scale, self.pv),
                        clim=(scale.vmin, scale.vmax), lighting=False, show_scalar_bar=False,
                        interpolate_before_map=True, render=False, **kw)
@@ -184,6 +181,17 @@ class Painter:
         return Figure(out, self.panels)
 
 
+def clip_colours(scale: Scale) -> dict:
+    """Colours of the values beyond a clipped scale's ends (the bar shows them as swatches):
+    darker than the map's top, lighter than its bottom."""
+    kw = {}
+    if scale.extend in ("max", "both"):
+        kw["above_color"] = "#3b3b3b"
+    if scale.extend in ("min", "both"):
+        kw["below_color"] = "#c6dbef"
+    return kw
+
+
 def add_text(p, font, text: str, position, size: int, window=(0, 0)) -> None:
     """Black text of a fixed size in the Greek-capable font, added without a render;
     ``position`` is a pixel (x, y) or "upper_edge" (centred under the top of a ``window``
@@ -191,7 +199,7 @@ def add_text(p, font, text: str, position, size: int, window=(0, 0)) -> None:
     size = max(int(size), 6)
     centred = position == "upper_edge"
     if centred:
-        position = (window[0] / 2, window[1] - 1.5 * size - 8)
+        position = (window[0] / 2, window[1] - 2.2 * size - 6)
     actor = p.add_text(text, position=position, font_size=size, color="black",
                        font_file=font, render=False)
     if centred:
@@ -216,7 +224,7 @@ def colour_bar(p, font, ticks: list[float], scale: Scale, height: float) -> None
         values.InsertNextValue(t)
     bar.SetCustomLabels(values)
     bar.SetUseCustomLabels(True)
-    bar.SetLabelFormat("%-#6.3g")
+    bar.SetLabelFormat("%-6.3g")
     style_text(bar.GetLabelTextProperty(), font, 13)
     bar.UnconstrainedFontSizeOn()
 
@@ -383,12 +391,20 @@ def _facets(pv, polys, vals, factor):
 def _warped_panel(painter, shape, vals, scale, title, medium) -> None:
     p = painter.cv.start(painter.pw, painter.ph)
     p.add_mesh(shape, scalars="psi_g", cmap=_lut(scale, painter.pv), show_scalar_bar=False,
-               clim=(scale.vmin, scale.vmax), smooth_shading=True, render=False)
+               clim=(scale.vmin, scale.vmax), smooth_shading=True, render=False,
+               **clip_colours(scale))
     colour_bar(p, painter.cv.font, scale_ticks(scale), scale, BAR_PX / painter.ph)
     painter.text(p, title, "upper_edge", 10)
-    p.view_vector((-1.0, -1.6, 1.3), viewup=(0, 0, 1), render=False)
-    p.reset_camera(render=False)
-    p.camera.zoom(1.3)
+    clip = describe_clip(scale)
+    if clip:
+        painter.text(p, clip, (int(painter.pw * 0.06), 4), 8)
+    if painter.view is None:          # the first panel's view serves the others
+        p.view_vector((-1.0, -1.6, 1.3), viewup=(0, 0, 1), render=False)
+        p.reset_camera(render=False)
+        p.camera.zoom(1.3)
+        painter.view = p.camera_position
+    else:
+        p.camera_position = painter.view
     painter.images.append(painter.cv.image())
     painter.panels.append({"title": title, "medium": medium, "range": (scale.vmin, scale.vmax),
                            "values": (float(np.nanmin(vals)), float(np.nanmax(vals)))})

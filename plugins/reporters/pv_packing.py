@@ -42,7 +42,8 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     w = int(width_px)
     map_w = int(w * 0.78)
     map_h = int(map_w * aspect)
-    h = map_h + TITLE_PX + BAR_PX
+    bottom = BAR_PX + 26                   # the loop-size bar, and the key under it
+    h = map_h + TITLE_PX + bottom
     p = cv.start(w, h)
     drawn: dict = {"grains": int(len(c)), "contacts": int(net.N_C), "loops": int(net.N_L)}
 
@@ -51,7 +52,8 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     present = loop_sizes_legend(sizes)
     if net.N_L:
         faces, lpts = pv_cells.loop_faces(net)
-        loops = pv.PolyData(np.column_stack([lpts, np.full(len(lpts), -0.02)]), faces=faces)
+        # above the disks, half transparent: the grains show through their loops
+        loops = pv.PolyData(np.column_stack([lpts, np.full(len(lpts), -0.01)]), faces=faces)
         rank = np.searchsorted(present, sizes)
         loops.cell_data["loop size"] = rank.astype(float)
         cmap = mpl.colormaps[(cmaps or {}).get("loops", DEFAULT_CMAPS["loops"][0])]
@@ -59,11 +61,11 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
                                           [: len(present)])
         annotations = {float(k): f"{z}" for k, z in enumerate(present)}
         p.add_mesh(loops, scalars="loop size", cmap=table, clim=(-0.5, len(present) - 0.5),
-                   opacity=0.7, lighting=False, categories=True, annotations=annotations,
+                   opacity=0.55, lighting=False, categories=True, annotations=annotations,
                    render=False,
                    scalar_bar_args={"title": "contacts per loop", "vertical": False,
-                                    "position_x": 0.2, "position_y": 0.3 * BAR_PX / h,
-                                    "width": 0.6, "height": BAR_PX / h * 0.45,
+                                    "position_x": 0.2, "position_y": (bottom - 70) / h,
+                                    "width": 0.6, "height": 40 / h,
                                     "color": "black", "n_labels": 0, "label_font_size": 11,
                                     "title_font_size": 12, "font_family": "arial"})
     drawn["loop_sizes"] = present
@@ -75,7 +77,7 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     disk = pv.Disc(inner=0.0, outer=1.0, r_res=1, c_res=18)
     for mask, colour in ((~rattlers, GRAIN_COLOUR), (rattlers, RATTLER_COLOUR)):
         if mask.any():
-            centres = pv.PolyData(np.column_stack([c[mask], np.full(mask.sum(), -0.01)]))
+            centres = pv.PolyData(np.column_stack([c[mask], np.full(mask.sum(), -0.02)]))
             centres.point_data["radius"] = np.asarray(radii, float)[mask]
             p.add_mesh(centres.glyph(geom=disk, scale="radius", orient=False),
                        color=colour, lighting=False, render=False)
@@ -110,19 +112,19 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     if packing.walls:
         parts.append("dark grey: walls")
     key = "; ".join(parts)
-    add_text(p, cv.font, key, (int(w * 0.04), 6), 8)
+    add_text(p, cv.font, key, (int(w * 0.04), 4), 8)
     add_text(p, cv.font, f"{result.case.name}: contact network ({net.N_RG} force-bearing "
              f"grains, {net.N_C} contacts, {net.N_L} loops)", "upper_edge", 12, (w, h))
-    _camera(p, (x0, y0, x1, y1), map_w, map_h, w, h)
+    _camera(p, (x0, y0, x1, y1), map_w, map_h, h, bottom)
     drawn["key"] = key
     return Figure(cv.image()[..., :3], [drawn])
 
 
-def _camera(p, bbox, map_w, map_h, w, h) -> None:
+def _camera(p, bbox, map_w, map_h, h, bottom) -> None:
     x0, y0, x1, y1 = bbox
     s = max((x1 - x0) / map_w, (y1 - y0) / map_h)
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    fy = cy + s * (TITLE_PX - BAR_PX) / 2
+    fy = cy + s * (TITLE_PX - bottom) / 2
     cam = p.camera
     cam.parallel_projection = True
     cam.focal_point = (cx, fy, 0.0)
@@ -137,7 +139,7 @@ def _wall_line(wall, bbox) -> np.ndarray:
     x0, y0, x1, y1 = bbox
     q, n = np.asarray(wall.point, float), np.asarray(wall.normal, float)
     t = np.array([-n[1], n[0]])
-    span = 0.55 * np.hypot(x1 - x0, y1 - y0)
+    span = 0.5 * (abs(t[0]) * (x1 - x0) + abs(t[1]) * (y1 - y0))   # to the box's sides
     mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
     centre = q + t * np.dot(mid - q, t)
     return np.stack([centre - span * t, centre + span * t])

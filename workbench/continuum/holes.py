@@ -170,7 +170,7 @@ class CombinedSolution(Solution):
     def sample_mesh(self):
         ms = [p.sample_mesh() for p in self.parts]
         return SampleMesh(ms[0].points, ms[0].cells, self._sum([m.psi for m in ms]),
-                          self._sum([m.stress for m in ms]))
+                          self._sum([m.stress for m in ms]), order=ms[0].order)
 
 
 def solve_with_holes(backend, problem: Problem, params) -> Solution:

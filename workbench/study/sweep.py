@@ -152,7 +152,9 @@ def _slug(axes: dict[str, Any]) -> str:
     """A folder name from the axis values: readable for numbers and words, else hashed."""
     parts = []
     for key, value in axes.items():
-        text = _text(value).removesuffix(".0") if isinstance(value, float) else _text(value)
+        # an integer (or a float holding one) names its folder as an integer: seed-1
+        text = str(value) if isinstance(value, int) and not isinstance(value, bool) else \
+            _text(value).removesuffix(".0") if isinstance(value, float) else _text(value)
         label = key.rsplit(".", 1)[-1]
         if not re.fullmatch(r"[A-Za-z0-9.+-]{1,24}", text):
             text = _digest(text)
