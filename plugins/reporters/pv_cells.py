@@ -135,15 +135,20 @@ def loop_faces(net) -> tuple[np.ndarray, np.ndarray]:
     angle = np.arctan2(net.loop_t[:, 1], net.loop_t[:, 0])
     order = np.lexsort((angle, owner))
     pts = (net.loop_centers[owner] + net.loop_t)[order]
-    sizes = np.asarray(net.loop_z, dtype=np.int64)
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    flat = np.empty(len(sizes) + len(pts), dtype=np.int64)
-    heads = starts + np.arange(len(sizes))
-    flat[heads] = sizes
+    return flat_cells(net.loop_z), pts
+
+
+def flat_cells(sizes) -> np.ndarray:
+    """VTK's flat cell layout ([n, ids...] per cell) for cells of these sizes over points
+    numbered in order, built without a Python loop."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    heads = np.concatenate([[0], np.cumsum(sizes + 1)[:-1]])
+    flat = np.empty(int(sizes.sum() + len(sizes)), dtype=np.int64)
     mask = np.ones(len(flat), bool)
     mask[heads] = False
-    flat[mask] = np.arange(len(pts))
-    return flat, pts
+    flat[heads] = sizes
+    flat[mask] = np.arange(int(sizes.sum()))
+    return flat
 
 
 def chain_segments(net) -> np.ndarray:

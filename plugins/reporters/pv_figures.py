@@ -231,12 +231,14 @@ def colour_bar(p, font, ticks: list[float], scale: Scale, height: float) -> None
 
 def _polylines(pv, lines, lift: float = 0.0):
     """Polylines (a list or an array of point arrays) as one PolyData, lifted above z = 0."""
-    lens = np.array([len(q) for q in lines])
-    pts = np.concatenate([np.asarray(q)[:, :2] for q in lines])
+    if isinstance(lines, np.ndarray):
+        lens = np.full(len(lines), lines.shape[1])
+        pts = lines[..., :2].reshape(-1, 2)
+    else:
+        lens = np.array([len(q) for q in lines])
+        pts = np.concatenate([np.asarray(q)[:, :2] for q in lines])
     pts = np.column_stack([pts, np.full(len(pts), lift)])
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    conn = [np.concatenate([[n], s + np.arange(n)]) for n, s in zip(lens, starts, strict=True)]
-    return pv.PolyData(pts, lines=np.concatenate(conn))
+    return pv.PolyData(pts, lines=pv_cells.flat_cells(lens))
 
 
 def _stress_scale_reference(s: np.ndarray) -> float:
@@ -249,10 +251,12 @@ def stress_figure(scene, width_px: int):
     directions; constant components (relative to the stress's own size) stated as values."""
     if scene.result.solution is None:
         return None
-    painter = Painter(scene, width_px, 3, f"{scene.name}: continuum stress on the solution's "
-                      "mesh (compression positive)")
-    pv = painter.pv
     mesh = scene.sample_mesh
+    cells = (f"{len(mesh.points) // ((mesh.order + 1) * (mesh.order + 2) // 2)} curved "
+             f"order-{mesh.order} elements" if mesh.order > 1 else "its grid")
+    painter = Painter(scene, width_px, 3, f"{scene.name}: continuum stress on the solution's "
+                      f"mesh, {cells} (compression positive)")
+    pv = painter.pv
     grid = _grid(scene, pv)
     s = np.asarray(mesh.stress, float)
     p_ = 0.5 * (s[:, 0] + s[:, 1])
@@ -380,10 +384,7 @@ def _facets(pv, polys, vals, factor):
     lens = np.array([len(q) for q in polys])
     pts = np.concatenate(polys)[:, :2]
     pts = np.column_stack([pts, factor * vals])
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    faces = np.concatenate([np.concatenate([[n], s + np.arange(n)])
-                            for n, s in zip(lens, starts, strict=True)])
-    shape = pv.PolyData(pts, faces=faces)
+    shape = pv.PolyData(pts, faces=pv_cells.flat_cells(lens))
     shape.point_data["psi_g"] = vals
     return shape
 

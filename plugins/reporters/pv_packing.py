@@ -74,7 +74,9 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     radii = packing.radii if packing.radii is not None else \
         np.full(len(c), 0.15 * np.median(np.linalg.norm(net.branch, axis=1)))
     rattlers = ~np.asarray(net.active, bool)
-    disk = pv.Disc(inner=0.0, outer=1.0, r_res=1, c_res=18)
+    # fewer facets per disk and tube side for big packings (each is a few pixels wide)
+    big = len(c) > 20_000
+    disk = pv.Disc(inner=0.0, outer=1.0, r_res=1, c_res=10 if big else 18)
     for mask, colour in ((~rattlers, GRAIN_COLOUR), (rattlers, RATTLER_COLOUR)):
         if mask.any():
             centres = pv.PolyData(np.column_stack([c[mask], np.full(mask.sum(), -0.02)]))
@@ -92,11 +94,11 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
         top = float(np.percentile(forces, 99)) or 1.0
         share = np.minimum(np.asarray(forces) / top, 1.0)
         tubes.point_data["f"] = np.repeat(share, 2)
-        chains = tubes.tube(radius=r0 * 0.2, scalars="f", radius_factor=12.0, n_sides=6,
-                            capping=False)
+        chains = tubes.tube(radius=r0 * 0.2, scalars="f", radius_factor=12.0,
+                            n_sides=4 if big else 6, capping=False)
         drawn["force_top"] = top
     else:
-        chains = tubes.tube(radius=r0, n_sides=6, capping=False)
+        chains = tubes.tube(radius=r0, n_sides=4 if big else 6, capping=False)
     p.add_mesh(chains, color="black", lighting=False, render=False)
     for wall in packing.walls:
         p.add_mesh(_polylines(pv, [_wall_line(wall, (x0, y0, x1, y1))], 0.03),

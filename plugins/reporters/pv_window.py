@@ -1,19 +1,20 @@
 """The off-screen pyvista plotter of a run: the render window class chosen before VTK loads,
 VTK's messages kept off stderr, and one plotter reused for every panel of every figure.
 
-VTK picks its OpenGL window class from ``VTK_DEFAULT_OPENGL_WINDOW`` when it first loads: EGL
-(``vtkEGLRenderWindow``: a GPU or Mesa's EGL, no X server) is tried first; where EGL cannot
-open a display, OSMesa (``vtkOSOpenGLRenderWindow``, Debian's ``libosmesa6``) renders in
-software. A user's own choice of the variable is kept. The choice is tested once per process
-in a child interpreter (a failed EGL start would leave VTK's error text on stderr and a broken
-window behind), so a run never prints a VTK or X line.
+VTK picks its OpenGL window class from ``VTK_DEFAULT_OPENGL_WINDOW``: EGL
+(``vtkEGLRenderWindow``: a GPU or Mesa's EGL, no X server) is set before VTK first loads and
+tried first; where EGL cannot make a context, OSMesa (``vtkOSOpenGLRenderWindow``, Debian's
+``libosmesa6``) renders in software (VTK reads the variable again for each new window). A
+user's own choice of the variable is kept. VTK's messages go to a string window, and the C
+libraries' stderr is held while a window is tried, so a run never prints a VTK, EGL or X line.
 """
 
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
+import tempfile
+from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
@@ -24,40 +25,52 @@ from workbench.errors import ReportError
 WINDOWS = ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
 ENV = "VTK_DEFAULT_OPENGL_WINDOW"
 
-_PROBE = """
-import vtkmodules.vtkRenderingOpenGL2, vtkmodules.vtkRenderingCore as rc
-w = rc.vtkRenderWindow(); w.SetOffScreenRendering(1); w.SetSize(8, 8)
-w.AddRenderer(rc.vtkRenderer()); w.Render()
-print(w.GetClassName())
-"""
-
 
 class RendererUnavailable(ReportError):
     """No off-screen OpenGL window works here (no EGL and no OSMesa)."""
 
 
+@contextmanager
+def held_stderr():
+    """File descriptor 2 pointed at a scratch file while the block runs (what C libraries
+    print there, EGL's and Mesa's warnings, is kept out of the terminal); yields a function
+    returning what was written."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as scratch:
+        os.dup2(scratch.fileno(), 2)
+        try:
+            yield lambda: (scratch.seek(0), scratch.read().decode(errors="replace"))[1]
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+
 @lru_cache(maxsize=1)
 def window_class() -> str:
-    """The window class this process renders with, set in the environment before VTK loads
-    (a user's ``VTK_DEFAULT_OPENGL_WINDOW`` is kept as it is)."""
-    if os.environ.get(ENV):
-        return os.environ[ENV]
-    if "vtkmodules.vtkRenderingOpenGL2" in sys.modules:
-        raise RendererUnavailable("VTK was loaded before the png reporter chose its off-screen "
-                                  f"window; set {ENV} (e.g. vtkEGLRenderWindow) first")
-    tried = []
-    for name in WINDOWS:
-        env = dict(os.environ, **{ENV: name})
-        env.pop("DISPLAY", None)
-        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                              text=True, timeout=120)
-        if proc.returncode == 0 and proc.stdout.strip().endswith(name):
+    """The window class this process renders with: set in the environment before VTK loads,
+    tried, and replaced by the next one where it cannot make an OpenGL context."""
+    if "vtkmodules.vtkRenderingOpenGL2" not in sys.modules and not os.environ.get(ENV):
+        os.environ[ENV] = WINDOWS[0]
+    chosen = os.environ.get(ENV)
+    with held_stderr() as said:
+        import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (the OpenGL window factories)
+        from vtkmodules.vtkRenderingCore import vtkRenderWindow
+
+        _silence_vtk()
+        order = [chosen] + [w for w in WINDOWS if w != chosen]
+        for name in order:
             os.environ[ENV] = name
-            return name
-        tried.append(f"{name}: {(proc.stderr.strip().splitlines() or ['failed'])[-1][:160]}")
-    raise RendererUnavailable("no off-screen OpenGL window for pyvista (" + "; ".join(tried) +
-                              "); install Debian's libosmesa6 (apt-get install libosmesa6) "
-                              "or choose renderer = \"matplotlib\" in [output.png]")
+            win = vtkRenderWindow()
+            win.SetOffScreenRendering(1)
+            if win.GetClassName() == name and win.SupportsOpenGL():
+                win.Finalize()
+                return name
+        text = said()
+    raise RendererUnavailable("no off-screen OpenGL window for pyvista (tried "
+                              f"{', '.join(order)}: {text.strip()[-300:] or 'no context'}); "
+                              "install Debian's libosmesa6 (apt-get install libosmesa6) or "
+                              "choose renderer = \"matplotlib\" in [output.png]")
 
 
 def font_file() -> str | None:
@@ -99,7 +112,6 @@ class Canvas:
         window_class()
         import pyvista as pv
 
-        _silence_vtk()
         pv.OFF_SCREEN = True
         self.pv = pv
         # software OpenGL pays for every multisample (and VTK's off-screen builds replace
@@ -129,7 +141,11 @@ class Canvas:
 
         win = self.plotter.render_window
         win.SetSize(*self.size)
-        win.Render()
+        if self.panels == 1:        # the first render compiles the shaders: hold what C says
+            with held_stderr():
+                win.Render()
+        else:
+            win.Render()
         grab = vtkWindowToImageFilter()
         grab.SetInput(win)
         grab.SetInputBufferTypeToRGB()
