@@ -78,3 +78,38 @@ def test_sections_are_tables_without_dicts_maps_or_samples():
     assert behaviour["rows"][0][0] == ("saint_venant", False)
     baselines = next(t for t in secs["comparison"]["tables"] if t["title"] == "baselines")
     assert [r[0][0] for r in baselines["rows"]] == ["uniform", "isotropic"]
+
+
+def test_run_formats_flag_replaces_the_cases_formats(tmp_path, capsys):
+    """`stressgeo run --formats json,html` writes those formats (not the case's json, vtu),
+    keeps nothing of a dropped format's options, and names a bad format with exit 2."""
+    from tests.conftest import CASES
+    from workbench.cli.main import main
+
+    out = tmp_path / "run"
+    code = main(["run", str(CASES / "uniform-compression.toml"), "--out", str(out),
+                 "--formats", "json,html", "-q"])
+    assert code == 0
+    assert (out / "index.html").is_file() and (out / "report.json").is_file()
+    assert not (out / "solution.vtu").exists()
+    page = (out / "index.html").read_text()
+    assert "verdict: <strong>elliptic</strong>" in page and "report.json" in page
+    code = main(["run", str(CASES / "uniform-compression.toml"), "--out",
+                 str(tmp_path / "bad"), "--formats", "json,gif", "-q"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "uniform-compression.toml" in err and "gif" in err
+
+
+def test_the_status_line_names_each_reporter(tmp_path):
+    """The stage hook hears report:<format> while a reporter writes (not the last solve)."""
+    from tests.conftest import read_case
+    from workbench import load_case, run_case
+
+    raw = read_case("uniform-compression.toml", pictures=True)
+    raw["output"] = {"formats": ["json", "html"]}
+    heard = []
+    result = run_case(load_case(raw), out=tmp_path / "o", on_stage=heard.append)
+    assert result.ok, result.error
+    assert heard[-2:] == ["report:html", "report:json"]
+    assert heard.index("solve") < heard.index("report:html")
