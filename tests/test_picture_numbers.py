@@ -199,3 +199,49 @@ def test_mfem_cells_have_curved_edges_on_the_real_boundary():
     chord = 0.5 * (curves[:, 0] + curves[:, -1])
     miss = np.abs(np.hypot(chord[:, 0], chord[:, 1]) - r[:, 0]).max()
     assert on < 0.05 * miss, (on, miss)
+
+
+def test_pyvista_and_vtk_load_only_when_pictures_are_asked_for(tmp_path):
+    """A json run imports neither pyvista nor VTK nor matplotlib (nor chooses a window)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; from workbench import load_case, run_case; "
+            "from tests.conftest import read_case; "
+            "r = run_case(load_case(read_case('uniform-compression.toml')), write=False); "
+            "assert r.ok; print(sorted(m for m in ('pyvista', 'vtkmodules', 'matplotlib') "
+            "if m in sys.modules), repr(__import__('os').environ.get("
+            "'VTK_DEFAULT_OPENGL_WINDOW')))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env.pop("VTK_DEFAULT_OPENGL_WINDOW", None)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == ["[]", "None"]
+
+
+@pytest.mark.requires("pyvista")
+def test_pyvista_stress_figure_states_a_uniform_stress_as_values(tmp_path):
+    """Uniform compression (σ = (1, 2, 0.3) exactly): every stress panel pyvista draws states
+    its value, no colour bar; the image is the figure's width; ψ less its gauge is a
+    quadratic with its plane removed."""
+    from stressgeo_plugins.reporters import pv_figures
+    from stressgeo_plugins.reporters.plot_fields import Scene
+
+    from workbench import load_case, run_case
+
+    res = run_case(load_case(read_case("uniform-compression.toml")), write=False)
+    assert res.ok, res.error
+    scene = Scene(res, pixels=60)
+    fig = pv_figures.stress_figure(scene, 600)
+    exact = {"σxx": 1.0, "σyy": 2.0, "σxy": 0.3, "p": 1.5, "τ": np.hypot(0.5, 0.3)}
+    for panel in fig.panels[:5]:
+        assert panel["constant"] == pytest.approx(exact[panel["label"]], abs=1e-6), panel
+        assert panel["text"].startswith(f"{panel['label']} = ")
+    assert fig.panels[5]["crosses"] > 0
+    assert fig.image.shape[1] == 600 and fig.image.std() > 5
+    fig.savefig(tmp_path / "stress.png")
+    psi = pv_figures.psi_figure(scene, 600)
+    lo, hi = psi.panels[0]["values"]
+    assert lo < 0 < hi            # the quadratic less its least-squares plane changes sign
