@@ -133,11 +133,14 @@ def scale_ticks(scale: Scale, per_side: int = 2) -> list[float]:
         neg = list(np.linspace(scale.vmin, 0.0, n_neg + 1))
         pos = list(np.linspace(0.0, scale.vmax, n_pos + 1))[1:]
         ticks = neg + pos
-        if min(-scale.vmin, scale.vmax) < 0.1 * span:
+        if min(-scale.vmin, scale.vmax) < 0.15 * span:
             # the short side's extreme is its tick; a 0 beside it would print over it
             ticks = [t for t in ticks if t != 0.0]
         return [float(t) for t in ticks]
-    return [float(t) for t in np.linspace(scale.vmin, scale.vmax, 5)]
+    span = scale.vmax - scale.vmin
+    # an end that is zero to round-off (4.5e-13 on a bar to 0.5) is labelled 0
+    return [0.0 if abs(t) < 1e-9 * span else float(t)
+            for t in np.linspace(scale.vmin, scale.vmax, 5)]
 
 
 def diverging_colours(scale: Scale, n: int = 256) -> np.ndarray:

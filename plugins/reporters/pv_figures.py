@@ -252,10 +252,10 @@ def stress_figure(scene, width_px: int):
     if scene.result.solution is None:
         return None
     mesh = scene.sample_mesh
-    cells = (f"{len(mesh.points) // ((mesh.order + 1) * (mesh.order + 2) // 2)} curved "
-             f"order-{mesh.order} elements" if mesh.order > 1 else "its grid")
+    where = (f"mesh, {len(mesh.points) // ((mesh.order + 1) * (mesh.order + 2) // 2)} curved "
+             f"order-{mesh.order} elements" if mesh.order > 1 else "grid")
     painter = Painter(scene, width_px, 3, f"{scene.name}: continuum stress on the solution's "
-                      f"mesh, {cells} (compression positive)")
+                      f"{where} (compression positive)")
     pv = painter.pv
     grid = _grid(scene, pv)
     s = np.asarray(mesh.stress, float)
