@@ -245,3 +245,34 @@ def test_pyvista_stress_figure_states_a_uniform_stress_as_values(tmp_path):
     psi = pv_figures.psi_figure(scene, 600)
     lo, hi = psi.panels[0]["values"]
     assert lo < 0 < hi            # the quadratic less its least-squares plane changes sign
+
+
+@pytest.mark.requires("pyvista")
+@pytest.mark.parametrize("window", ["vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow"])
+def test_each_off_screen_window_draws_quietly(window, tmp_path):
+    """With the window class set (EGL, or OSMesa where EGL is missing), a pyvista figure is
+    drawn in a process without DISPLAY and nothing reaches stderr."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+
+    lib = {"vtkEGLRenderWindow": "EGL", "vtkOSOpenGLRenderWindow": "OSMesa"}[window]
+    if ctypes.util.find_library(lib) is None:
+        pytest.skip(f"lib{lib} is not installed (Debian: "
+                    f"{'libegl1' if lib == 'EGL' else 'libosmesa6'})")
+    code = ("import os; from workbench import load_case, run_case; "
+            "from tests.conftest import read_case; "
+            "from stressgeo_plugins.reporters import pv_figures; "
+            "from stressgeo_plugins.reporters.plot_fields import Scene; "
+            "r = run_case(load_case(read_case('uniform-compression.toml')), write=False); "
+            "f = pv_figures.stress_figure(Scene(r, pixels=40), 450); "
+            f"f.savefig({str(tmp_path / 'f.png')!r}); "
+            "print(os.environ['VTK_DEFAULT_OPENGL_WINDOW'], f.image.std() > 5)")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env.update(PYTHONPATH=str(ROOT), VTK_DEFAULT_OPENGL_WINDOW=window)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stderr == ""
+    assert proc.stdout.split() == [window, "True"]
