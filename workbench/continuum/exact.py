@@ -194,6 +194,13 @@ def layer_patch_normal_profiles(F_local, period, thickness, width, force, a, cen
                        len(a), z)[1]
 
 
+def local_fabric(F: np.ndarray, along: int, depth_axis: int,
+                 inward: int) -> tuple[float, float, float]:
+    """(F_aa, F_az, F_zz) of a 2 × 2 F in a side's frame (z = inward × the depth axis)."""
+    return float(F[along, along]), float(inward * F[along, depth_axis]), \
+        float(F[depth_axis, depth_axis])
+
+
 def sides_frame_to_xy(sigma_local: np.ndarray, along: int, inward: int) -> np.ndarray:
     """(σ_aa, σ_zz, σ_az) of the side frame as [xx, yy, xy] (z = inward × the depth axis)."""
     s_aa, s_zz, s_az = sigma_local

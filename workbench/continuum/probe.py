@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum import response
+from workbench.continuum import response, spread
 from workbench.continuum.boundary_data import TractionBoundaryData
 from workbench.geometry.domain import Domain, Piece
 
@@ -114,17 +114,29 @@ def _fit_exponent(z: np.ndarray, v: np.ndarray) -> float | None:
     return float(np.polyfit(np.log(z[ok]), np.log(v[ok]), 1)[0])
 
 
-def analyse(stress_at, g: ProbeGeometry, depths: list[float], samples: int = 801,
-            prominence: float = 0.1) -> dict:
-    """Peaks per depth, tracks across depths, width fits with the patch allowed for, and the
-    tensile part of the normal-stress profile σ_nn(a; z) across the layer (response.py)."""
+def profiles(stress_at, g: ProbeGeometry, depths, samples: int = 801):
+    """The grid a along the side, the depths z and σ_nn(a; z) (len(z), len(a)): σ_yy for
+    top/bottom, σ_xx for left/right, all depths in one evaluation."""
     a = np.linspace(g.a0, g.a1, samples)
-    da = a[1] - a[0]
     z = np.asarray(depths, dtype=float)
-    # σ_nn on planes parallel to the loaded side: σ_yy (index 1) for top/bottom, σ_xx for
-    # left/right; all depths in one evaluation
     pts = np.concatenate([g.point(a, np.full(samples, zk)) for zk in z])
-    profiles = stress_at(pts)[:, g.depth_axis].reshape(len(z), samples)
+    return a, z, stress_at(pts)[:, g.depth_axis].reshape(len(z), samples)
+
+
+def analyse(stress_at, g: ProbeGeometry, depths: list[float], samples: int = 801,
+            prominence: float = 0.1, anisotropy: float = 1.0) -> dict:
+    """analyse_profiles of the stress field's normal-stress profiles."""
+    return analyse_profiles(*profiles(stress_at, g, depths, samples), g, prominence, anisotropy)
+
+
+def analyse_profiles(a: np.ndarray, z: np.ndarray, profiles: np.ndarray, g: ProbeGeometry,
+                     prominence: float = 0.1, anisotropy: float = 1.0) -> dict:
+    """Peaks per depth, tracks across depths, width fits with the patch allowed for, the
+    RMS lateral spread (spread.py), which labels the response, and the tensile part of the
+    normal-stress profile σ_nn(a; z) across the layer (response.py). ``anisotropy``:
+    λmin/λmax of the (mean) fabric, which sets how deep a peak must be followed before its
+    width tells a ray from an anisotropic beam."""
+    da = a[1] - a[0]
     rows = response.find_peaks_rows(a, profiles, z, g.centre, prominence)
     tracks = [response.describe_track(rows, t, g.width, da)
               for t in response.link_tracks(rows)]
@@ -137,17 +149,21 @@ def analyse(stress_at, g: ProbeGeometry, depths: list[float], samples: int = 801
     fit = response.fit_width(z, width)
     ratio = width / np.where(resolved, outer, np.nan)
     tensile = profiles < -1e-3 * np.abs(profiles).max()
-    indicates, pattern = response.classify_tracks(tracks)
+    moments = spread.classify(rows, tracks, z, a, profiles, g.centre, g.width, anisotropy)
+    indicates, pattern = moments.pop("indicates"), moments.pop("pattern")
     long = [t for t in tracks if t["kind"] != "short"]
     label = f"{pattern} ({'; '.join(t['label'] for t in long) or 'no track'})"
     return {
         "side": g.side, "width": g.width, "force": g.force, "centre": g.centre,
         "depths": rows,
         "tracks": tracks,
+        "spread": moments,
         "peaks_median": float(np.median([r["peaks"] for r in rows])),
         "width_exponent": None if fit is None else fit["beta"],
         "width_fit": fit,
         "width_exponent_without_patch": _fit_exponent(z, width),
+        "rms_width_exponent": None if moments["rms_fit"] is None
+        else moments["rms_fit"]["beta"],
         "offset_exponent": offset_exp,
         "width_over_offset": [None if not np.isfinite(v) else float(v) for v in ratio],
         "negative_fraction": float(tensile.mean()),

@@ -11,9 +11,9 @@ on a grid, a non-negative linear least-squares fit in (w0², c^{2β}) with relat
 keeping the β of least residual. (An elastic half-plane under a patch of width b has
 FWHM ≈ b near the surface and 1.29 z deep down; a plain log-log fit reads that as β ≈ 0.7.)
 
-Labels are computed from the numbers: elastic-like when widths grow like z (β within
-ELASTIC_BETA of 1); hyperbolic-like only for rays whose width grows slower than their offset
-(β ≤ RAY_BETA, so w/x_p → 0), or a vertical one under the patch that does not spread.
+The thresholds below are the ones the labels of spread.py read: a ray's width must grow
+slower than its offset (β ≤ RAY_BETA, so w/x_p → 0), a vertical one not at all (β ≤
+CENTRAL_BETA), elastic-like spreading is β within ELASTIC_BETA of 1.
 """
 
 from __future__ import annotations
@@ -186,39 +186,3 @@ def track_label(t: dict) -> str:
     else:
         where = f"peak seen at {len(t['depths'])} depth(s) only"
     return f"{where}, {words}"
-
-
-def classify_tracks(tracks: list[dict]) -> tuple[str, str]:
-    """(indicates, pattern) from described tracks: hyperbolic-like only for rays (moving from
-    the patch, or the vertical one under it) that carry a good share of the load and whose
-    width, measured below the patch's own width, grows at most like z^RAY_BETA (the vertical
-    one: z^CENTRAL_BETA)."""
-    long = [t for t in tracks if t["kind"] != "short"]
-    if not long:
-        return "elliptic", "no peak followed over three depths"
-
-    def beta(t):
-        f = t["width_fit"]
-        return None if f is None or not f["informative"] else f["beta"]
-
-    # a central peak in a finite layer spreads slower than z near the far side too, so
-    # only one that does not spread at all (β ≤ CENTRAL_BETA) counts as a vertical ray
-    limit = {"ray": RAY_BETA, "central": CENTRAL_BETA}
-    narrowing = [t for t in long if t["kind"] in limit and beta(t) is not None
-                 and beta(t) <= limit[t["kind"]] and t["height_share"] >= MIN_SHARE]
-    if any(t["kind"] == "ray" for t in narrowing):
-        return "hyperbolic", "rays narrower than their offset (w/x_p falls with depth)"
-    if narrowing:
-        return "hyperbolic", ("a vertical ray under the patch that does not spread like z "
-                              "(w/z falls with depth)")
-    kinds = sorted({t["kind"] for t in long})
-    betas = [beta(t) for t in long if beta(t) is not None]
-    elastic = bool(betas) and all(abs(b - 1.0) <= ELASTIC_BETA for b in betas)
-    if "channel" in kinds:
-        return "elliptic", ("channels locked to the fabric (fixed offsets), not rays" +
-                            ("; widths ∝ z" if elastic else ""))
-    if elastic:
-        return "elliptic", "elastic-like: widths ∝ z, w/x_p constant"
-    if not betas:
-        return "elliptic", "no narrowing ray; widths not measured below the patch width"
-    return "elliptic", "no narrowing ray; widths do not grow like z either"

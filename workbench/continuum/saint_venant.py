@@ -9,12 +9,18 @@ Measure: at depths z the amplitude A(z) of the λ-harmonic of σ along the side 
 central whole periods), A² = |σ̂_aa|² + |σ̂_zz|² + 2|σ̂_az|² in the side's frame (a along, z
 into the body); the decay length ℓ = -1/slope of a least-squares line through ln A(z).
 
-Exact value for homogeneous F (the mean fabric): in the side frame, ψ = Re[e^{iqa} Φ(z)] with
-Φ a sum of the decaying roots μ of the symbol (q² + μ²)(F_aa q² + 2F_az q μ + F_zz μ²) = 0,
-μ_L = i|q| (the Laplacian factor) and μ_F = (-q F_az + i|q|√det F)/F_zz (the fabric factor);
-Φ(0) = -P/q², Φ'(0) = 0 carry the traction (σ_zz = ψ_aa = P cos, σ_az = 0). Asymptotically
-A ∝ exp(-|q| z min(1, √det F / F_zz)): the decay length is λ / (2π min(1, √det F / F_zz)).
-The reported exact ℓ applies the same line fit to the exact A(z) at the same depths.
+Exact value for homogeneous F (the mean fabric), with the same side conditions as the
+solve: the layer of the solve's thickness, loaded on top, free at the bottom (exact.py,
+layer_harmonic; its side edges are periodic, the measurement skips the end periods where
+free side edges differ). ψ = Re[e^{iqa} Φ(z)], Φ a sum of the four roots μ of the symbol
+(q² + μ²)(F_aa q² + 2F_az q μ + F_zz μ²) = 0. The half-plane's value is reported beside it:
+asymptotically A ∝ exp(-|q| z min(1, √det F / F_zz)), the decay length λ / (2π min(1,
+√det F / F_zz)); a fabric soft along the side (F_aa ≪ F_zz) barely decays in a half-plane,
+and the free bottom of a finite layer then sets the decay (diag(1e-8, 1), λ = 1, thickness
+3: ℓ/λ = 2.459 in the layer, 1716 in the half-plane). The reported exact ℓ applies the same
+line fit to the exact A(z) at the same depths.
+
+A wavelength the solve or the coarse-graining cannot represent is refused (unresolvable).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench.continuum import exact
 from workbench.continuum.boundary_data import TractionBoundaryData
 from workbench.continuum.probe import SIDES
 from workbench.geometry.domain import Domain, Piece
@@ -62,8 +69,7 @@ class DecayGeometry:
 
     def local_fabric(self, F: np.ndarray) -> tuple[float, float, float]:
         """(F_aa, F_az, F_zz) of a 2×2 F in the side's frame."""
-        a, d = self.along, self.depth_axis
-        return float(F[a, a]), float(self.inward * F[a, d]), float(F[d, d])
+        return exact.local_fabric(F, self.along, self.depth_axis, self.inward)
 
 
 def geometry(domain: Domain, side: str, periods: int, pressure: float = 1.0) -> DecayGeometry:
@@ -102,37 +108,19 @@ def default_depths(g: DecayGeometry, min_depth: float = 0.0) -> np.ndarray:
     return np.linspace(lo, max(hi, 1.5 * lo), 12)
 
 
-def _phi1(x: np.ndarray) -> np.ndarray:
-    """(e^x - 1)/x, stable at x → 0."""
-    x = np.asarray(x, complex)
-    small = np.abs(x) < 1e-8
-    return np.where(small, 1 + x / 2, np.expm1(x) / np.where(small, 1, x))
-
-
 def roots(F_local: tuple[float, float, float], q: float) -> tuple[complex, complex]:
     """The decaying roots μ_L (Laplacian factor) and μ_F (fabric factor), Im μ > 0."""
-    Faa, Faz, Fzz = F_local
-    det = Faa * Fzz - Faz ** 2
-    if not (Fzz > 0 and det > 0):
-        raise ValueError(f"the fabric {F_local} is not positive definite")
-    return 1j * abs(q), (-q * Faz + 1j * abs(q) * np.sqrt(det)) / Fzz
+    _, mF = exact.slopes(F_local)
+    return 1j * abs(q), abs(q) * complex(np.sign(q) * mF.real, mF.imag)
 
 
-def exact_stress(F_local, wavelength: float, z: np.ndarray, pressure: float = 1.0):
+def exact_stress(F_local, wavelength: float, z: np.ndarray, pressure: float = 1.0,
+                 thickness: float | None = None):
     """Complex amplitudes (σ_aa, σ_zz, σ_az) of the e^{iqa} harmonic at depths z in the
-    homogeneous half-plane (module docstring), in the divided-difference form that stays
-    exact when μ_F → μ_L (isotropic F: the double root, Φ ∝ (1 + qz) e^{-qz})."""
+    homogeneous half-plane (thickness None) or the layer free at its bottom."""
     q = 2 * np.pi / wavelength
-    muL, muF = roots(F_local, q)
-    d = muF - muL
-    z = np.asarray(z, float)
-    EL = np.exp(1j * muL * z)
-    p1 = _phi1(1j * d * z)
-    A = -pressure / q ** 2
-    Phi = A * EL * (1 - muL * 1j * z * p1)
-    dPhi = -A * 1j * muL * muF * EL * 1j * z * p1
-    ddPhi = -A * muL * muF * EL * (-muL * 1j * z * p1 - np.exp(1j * d * z))
-    return ddPhi, -q ** 2 * Phi, -1j * q * dPhi
+    amp = exact.layer_harmonic(F_local, q, np.asarray(z, float), thickness, top=pressure)
+    return tuple(amp[:, 0, :])
 
 
 def amplitude_of(s_aa, s_zz, s_az) -> np.ndarray:
@@ -182,37 +170,78 @@ def _over(v: float | None, lam: float) -> float | None:
     return None if v is None or not np.isfinite(v) else float(v / lam)
 
 
+#: a wavelength needs at least this many mesh sizes (h, or h/p) to be represented
+MESH_PER_WAVELENGTH = 4.0
+#: ... and at least this many coarse-graining kernel widths to survive the averaging
+#: (a Gaussian of width w keeps e^{-(2π w/λ)²/2} of it: 0.29 at λ = 2π w)
+KERNEL_PER_WAVELENGTH = 2 * np.pi
+
+
+def unresolvable(g: DecayGeometry, mesh_size: float | None = None,
+                 kernel_width: float | None = None) -> str | None:
+    """Why the wavelength cannot be measured (a mesh or a kernel wider than it allows), or
+    None."""
+    lam = g.wavelength
+    if mesh_size is not None and lam < MESH_PER_WAVELENGTH * mesh_size:
+        return (f"periods = {g.periods} make the wavelength {lam:.4g}, below "
+                f"{MESH_PER_WAVELENGTH:g} mesh sizes ({mesh_size:.4g} each, h or h/order): the "
+                f"solve cannot represent it; use periods ≤ "
+                f"{int((g.a1 - g.a0) / (MESH_PER_WAVELENGTH * mesh_size))} or a finer mesh")
+    if kernel_width is not None and lam < KERNEL_PER_WAVELENGTH * kernel_width:
+        return (f"periods = {g.periods} make the wavelength {lam:.4g}, below 2π kernel widths "
+                f"({kernel_width:.4g} each): coarse-graining averages it away; use periods ≤ "
+                f"{int((g.a1 - g.a0) / (KERNEL_PER_WAVELENGTH * kernel_width))}")
+    return None
+
+
 def analyse(stress_at, g: DecayGeometry, mean_F: np.ndarray, depths=None,
-            min_depth: float = 0.0) -> dict:
-    """Measured decay length over λ against the homogeneous mean fabric's exact value (of the
-    harmonic A, which decides, and of the whole variation R)."""
+            min_depth: float = 0.0, reference=None) -> dict:
+    """Measured decay length over λ against the exact value of the homogeneous mean fabric's
+    layer (of the harmonic A, which decides, and of the whole variation R); ``reference``: a
+    stress field to compare with instead (a finer solve), the exact values reported beside."""
     z = default_depths(g, min_depth) if depths is None else np.asarray(depths, float)
     A, R = measure(stress_at, g, z)
     lam = g.wavelength
     FL = g.local_fabric(mean_F)
-    A_exact = amplitude_of(*exact_stress(FL, lam, z, g.pressure))
+    A_exact = amplitude_of(*exact_stress(FL, lam, z, g.pressure, g.thickness))
+    A_half = amplitude_of(*exact_stress(FL, lam, z, g.pressure))
+    A_ref = measure(reference, g, z)[0] if reference is not None else A_exact
     ell, keep = decay_length(z, A)
     ell_total, _ = decay_length(z, R)
-    ell_exact, _ = decay_length(z[keep], A_exact[keep]) if keep.sum() >= 3 else (None, None)
-    ratio = None if ell is None or ell_exact is None else ell / ell_exact
+
+    def fitted(v):
+        return decay_length(z[keep], v[keep])[0] if keep.sum() >= 3 else None
+
+    ell_exact, ell_ref, ell_half = fitted(A_exact), fitted(A_ref), fitted(A_half)
+    ratio = None if ell is None or ell_ref is None else ell / ell_ref
+    what = "the finer solve's" if reference is not None else \
+        "the homogeneous mean fabric's exact"
     if ratio is None:
         indicates, label = None, "amplitude below the floor: decay not measurable"
     elif ratio > PERSISTS:
         indicates = "hyperbolic"
-        label = (f"no Saint-Venant decay: ℓ/λ = {ell / lam:.3g}, {ratio:.2f}× the homogeneous "
-                 f"mean fabric's {ell_exact / lam:.3g}")
+        label = (f"no Saint-Venant decay: ℓ/λ = {ell / lam:.3g}, {ratio:.2f}× {what} "
+                 f"{ell_ref / lam:.3g}")
     else:
         indicates = "elliptic"
-        label = (f"decays over ℓ/λ = {ell / lam:.3g} ({ratio:.2f}× the homogeneous mean "
-                 f"fabric's exact {ell_exact / lam:.3g})")
+        label = f"decays over ℓ/λ = {ell / lam:.3g} ({ratio:.2f}× {what} {ell_ref / lam:.3g})"
+    amp_diff = float(np.max(np.abs(A[keep] - A_ref[keep]) / A_ref[keep])) if keep.any() \
+        else None
     return {"side": g.side, "wavelength": lam, "periods": g.periods, "pressure": g.pressure,
+            "thickness": g.thickness,
             "depths": z.tolist(), "amplitude": A.tolist(), "amplitude_exact": A_exact.tolist(),
+            "amplitude_half_plane": A_half.tolist(),
             "variation": R.tolist(), "fitted_depths": int(keep.sum()),
             "decays": None if ell is None else bool(np.isfinite(ell)),
             "decay_length_over_wavelength": _over(ell, lam),
             "exact_decay_length_over_wavelength": _over(ell_exact, lam),
+            "reference_decay_length_over_wavelength": _over(ell_ref, lam),
+            "reference": "finer solve" if reference is not None else
+            "exact: homogeneous mean fabric, layer of this thickness free at the bottom",
+            "half_plane_decay_length_over_wavelength": _over(ell_half, lam),
             "variation_decay_length_over_wavelength": _over(ell_total, lam),
             "asymptotic_decay_length_over_wavelength": _over(asymptotic_decay_length(FL, lam), lam),
             "ratio_to_exact": None if ratio is None or not np.isfinite(ratio) else ratio,
+            "amplitude_difference": amp_diff,
             "mean_fabric_local": list(FL),
             "indicates": indicates, "label": label}

@@ -36,8 +36,11 @@ def moments(a: np.ndarray, profiles: np.ndarray) -> dict:
     safe = np.where(load != 0, load, np.nan)
     centroid = np.trapezoid(w * a, a, axis=1) / safe
     var = np.trapezoid(w * (a[None, :] - centroid[:, None]) ** 2, a, axis=1) / safe
-    return {"load": load.tolist(), "centroid": centroid.tolist(),
-            "rms": np.sqrt(np.where(var > 0, var, np.nan)).tolist()}
+    return {"load": load, "centroid": centroid, "rms": np.sqrt(np.where(var > 0, var, np.nan))}
+
+
+def _listed(v: np.ndarray) -> list:
+    return [float(x) if np.isfinite(x) else None for x in np.asarray(v, float)]
 
 
 def resolved_depths(rows: list[dict], da: float) -> np.ndarray:
@@ -75,11 +78,11 @@ def classify(rows: list[dict], tracks: list[dict], z: np.ndarray, a: np.ndarray,
     λmin/λmax, the mean one for a varying fabric)."""
     da = float(a[1] - a[0])
     mom = moments(a - centre, profiles)
-    rms, cen = np.array(mom["rms"]), np.array(mom["centroid"])
-    ok = resolved_depths(rows, da)
+    rms, cen = mom["rms"], mom["centroid"]
+    ok = resolved_depths(rows, da) & np.isfinite(rms)
     near = near_field_depth(patch, anisotropy)
-    out = {**mom, "resolved_depths": int(ok.sum()), "depths_needed": MIN_DEPTHS,
-           "near_field_depth": near}
+    out = {**{k: _listed(v) for k, v in mom.items()}, "resolved_depths": int(ok.sum()),
+           "depths_needed": MIN_DEPTHS, "near_field_depth": near}
     fit = response.fit_width(z[ok], rms[ok]) if ok.sum() >= 3 else None
     out["rms_fit"] = fit
     if ok.sum() < MIN_DEPTHS:
@@ -87,7 +90,7 @@ def classify(rows: list[dict], tracks: list[dict], z: np.ndarray, a: np.ndarray,
                 "pattern": f"{int(ok.sum())} resolved depths of the {MIN_DEPTHS} a label "
                            "needs: no label"}
     kept = [r for r, k in zip(rows, ok, strict=True) if k]
-    share = explained_share(kept, cen[ok], np.array(mom["load"])[ok], rms[ok] ** 2)
+    share = explained_share(kept, cen[ok], mom["load"][ok], rms[ok] ** 2)
     out["ray_explained_share"] = share
 
     def established(t, kinds, beta_max):

@@ -20,12 +20,11 @@ from pathlib import Path
 from workbench.case.loader import Case, load_case
 from workbench.case.loads import case_loads
 from workbench.continuum.problem import Problem
-from workbench.continuum.verdict import with_behaviour
+from workbench.continuum.verdict import Classification
 from workbench.errors import StressgeoError
 from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
-from workbench.run.behaviour import Behaviour
 from workbench.run.failures import failure_fields
 from workbench.run.result import RunResult
 from workbench.run.validate import validate_case
@@ -212,9 +211,44 @@ class Runner:
                 self._discrete(result, network)
         if m.probe is not None or m.verdict.behaviour_tests:
             with stage(result, "behaviour"):
-                behaviour = Behaviour(self, result, network).run()
-                if behaviour is not None:
-                    result.classification = with_behaviour(result.classification, behaviour)
+                self._behaviour(result, network)
+
+    def _behaviour(self, result: RunResult, network) -> None:
+        """The behaviour tests (continuum/behaviour.py): checks of the solve and the grains'
+        own answer, reported beside the verdict, which they never change."""
+        from workbench.continuum.behaviour import Behaviour
+        from workbench.continuum.probe import default_depths
+        from workbench.plugin.capabilities import GrainFabric
+
+        m, res = self.case.model, result
+        media = stages.behaviour_media(self.case, self.registry, res.domain, res.fabric,
+                                       network, res.packing)
+        probe = None
+        if m.probe is not None:
+            g = self.loads.geometry(res.domain)
+            continuum = (res.solution.stress, res.problem.boundary) \
+                if res.solution is not None else (None, None)
+            grains = stages.coarse_grained_stress(res.forces, res.fabric) \
+                if res.forces is not None and isinstance(res.fabric, GrainFabric) else None
+            probe = (g, m.probe.depths or default_depths(g), m.probe.profile_points,
+                     continuum, grains)
+        out = Behaviour(res.domain, res.fabric, media, file=self.case.file).run(
+            m.verdict.behaviour_tests, probe)
+        if out is None:
+            return
+        c = res.classification
+        numbers = {**c.numbers, "behaviour": {"tests": out["tests"]},
+                   "solve_checks": out["solve_checks"], "grains": out["grains"]}
+        grains = out["grains"]
+        if grains is not None:
+            grains["equation_type"] = c.numbers.get("type")
+            if grains.get("obeys_continuum") is False and c.numbers.get("type") != "elliptic":
+                grains["statement"] = None   # the continuum's answer is not elastic-like
+                grains["obeys_continuum"] = None
+        for t in out["tests"]:
+            if t["test"] == "point_load" and t["medium"] == "continuum":
+                numbers["response"] = t["numbers"]  # the name earlier reports used
+        res.classification = Classification(c.verdict, numbers)
 
     # validation asks for the fabric and verdict of an analytic fabric first, the stages of
     # the run then reuse them: each is computed (or read from the stage cache) once per run

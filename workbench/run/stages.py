@@ -195,6 +195,67 @@ def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
         return solve_with_holes(backend, problem, case.params["solver"])
 
 
+def behaviour_media(case: Case, registry: Registry, domain, fabric: FabricField,
+                    network=None, packing=None):
+    """The continuum solve and the grains' force solve, as the callbacks the behaviour
+    tests take (continuum/behaviour.py): each solves the tests' own loads."""
+    from workbench.continuum.behaviour import Media
+    from workbench.continuum.holes import solve_with_holes
+    from workbench.continuum.problem import Problem
+    from workbench.services.sizes import mesh_time_limit
+
+    media = Media()
+    if case.model.solver is not None:
+        def solve_stress(boundary, params=None):
+            backend = registry.get("backend", case.model.solver.backend)()
+            with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
+                sol = solve_with_holes(backend, Problem(domain, fabric, boundary),
+                                       params or case.params["solver"])
+            return sol.stress
+
+        media.solve, media.params = solve_stress, case.params["solver"]
+    if case.model.packing is not None:
+        media.grains = lambda tractions: grain_stress(case, fabric, network, packing, domain,
+                                                      tractions)
+        media.kernel_width = float(fabric.kernel.width) \
+            if isinstance(fabric, GrainFabric) else None
+    return media
+
+
+def _xx_yy_xy(stress_2x2):
+    import numpy as np
+
+    def at(points):
+        S = stress_2x2(points)
+        return np.column_stack([S[:, 0, 0], S[:, 1, 1], S[:, 0, 1]])
+    return at
+
+
+def grain_stress(case: Case, fabric: FabricField, network, packing, domain, tractions: dict):
+    """The force solve (§9) under these tractions: σ of the coarse-grained forces, [xx, yy,
+    xy], and a summary of the solve."""
+    from workbench.grains import forces as dm
+    from workbench.grains.cg_stress import CGStress
+
+    if not isinstance(fabric, GrainFabric):
+        raise FabricError("behaviour on the grains needs a grain-scale fabric estimator "
+                          "(loop or contact): its kernel coarse-grains the grain forces")
+    spec = case.model.discrete
+    sol = dm.solve_forces(network, domain=domain, mu=packing.mu, tractions=tractions,
+                          boundary=spec.boundary if spec else "window",
+                          window=spec.load_window if spec else 6)
+    summary = {"method": sol.method, "residual": float(sol.residual),
+               "isostatic": bool(sol.isostatic), "kernel_width": float(fabric.kernel.width)}
+    return _xx_yy_xy(CGStress(sol, fabric.kernel).evaluate), {"force_solve": summary}
+
+
+def coarse_grained_stress(forces, fabric):
+    """The coarse-grained stress of a force solution, [xx, yy, xy] at points."""
+    from workbench.grains.cg_stress import CGStress
+
+    return _xx_yy_xy(CGStress(forces, fabric.kernel).evaluate)
+
+
 def coulomb(fabric: FabricField, packing: Packing, solution: Solution) -> dict | None:
     """The Coulomb inequalities of §8 on the solved stress, for a grain fabric."""
     from workbench.continuum.validity import coulomb_check, coulomb_summary, mohr_coulomb_check
