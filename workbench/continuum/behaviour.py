@@ -59,7 +59,17 @@ def _fabric_numbers(fabric: FabricField, domain: Domain, samples: int = 24) -> d
     spread = float(np.abs(F - mean).max() / np.abs(mean).max())
     return {"mean": mean, "homogeneous": spread <= HOMOGENEOUS, "variation": spread,
             "anisotropy": resolution.anisotropy(F),
-            "mean_anisotropy": resolution.anisotropy(mean)}
+            "mean_anisotropy": resolution.anisotropy(mean), "samples": F}
+
+
+def _narrow(F: np.ndarray, g) -> tuple[float, float]:
+    """The smallest and largest Im m_F = √det F/F_zz over fabric samples in a side's frame
+    (the fabric factor's modes e^{iq(a + m_F z)}: < 1 a beam narrower than the isotropic
+    one, > 1 a layer thinner than λ/2π under a periodic load)."""
+    Faa, Fzz = F[:, g.along, g.along], F[:, g.depth_axis, g.depth_axis]
+    det = Faa * Fzz - F[:, 0, 1] ** 2
+    im = np.sqrt(np.maximum(det, 0)) / Fzz
+    return float(im.min()), float(im.max())
 
 
 def _profile_numbers(a, z, P, g) -> dict:
@@ -130,12 +140,14 @@ class Behaviour:
         boundary = boundary or probes.boundary_data(self.domain, g)
         stress = stress or self.media.solve(boundary, None)
         a, z, P = probes.profiles(stress, g, depths, samples)
-        point = g.point(np.array([g.centre]), np.zeros(1))[0]
-        bound = resolution.apriori(self.F["anisotropy"], min(g.width, float(z.min())),
-                                   self.media.params, point)
+        FL = exact.local_fabric(self.F["mean"], g.along, g.depth_axis, g.inward)
+        # where the (mean) fabric's narrow beam is read: a = centre - Re m_F z
+        drift = exact.slopes(FL)[1].real
+        narrow = min(1.0, _narrow(self.F["samples"], g)[0])
+        bound = resolution.apriori(narrow, z, self.media.params,
+                                   g.point(g.centre - drift * z, z))
         check = {"test": "point_load", "medium": "continuum", "side": g.side,
                  "depths": z.tolist(), "measured": _profile_numbers(a, z, P, g)}
-        FL = exact.local_fabric(self.F["mean"], g.along, g.depth_axis, g.inward)
         centred = abs(g.centre - 0.5 * (g.a0 + g.a1)) <= 1e-9 * (g.a1 - g.a0)
         ref, window, key = None, np.ones(len(a), bool), "finer"
         if self.F["homogeneous"] and centred:
@@ -184,19 +196,23 @@ class Behaviour:
         boundary = sv.boundary_data(self.domain, g)
         stress = self.media.solve(boundary, None)
         mid = g.point(np.array([g.mid]), np.zeros(1))[0]
-        bound = resolution.apriori(self.F["anisotropy"], g.wavelength / (2 * np.pi),
+        thin = min(1.0, 1.0 / _narrow(self.F["samples"], g)[1])
+        bound = resolution.apriori(thin, g.wavelength / (2 * np.pi),
                                    self.media.params, mid)
-        reference, what = (None, None) if self.F["homogeneous"] else \
-            self._reference_solve(boundary, bound)
+        FL = exact.local_fabric(self.F["mean"], g.along, g.depth_axis, g.inward)
+        reach = self._side_reach(g, FL)
+        use_exact = self.F["homogeneous"] and reach <= 0.25 * (g.a1 - g.a0)
+        reference, what = (None, None) if use_exact else self._reference_solve(boundary, bound)
         numbers = sv.analyse(stress, g, self.F["mean"], None, reference=reference)
         check = {"test": "saint_venant", "medium": "continuum", "side": g.side,
-                 "reference": numbers["reference"] if what is None and self.F["homogeneous"]
+                 "reference": numbers["reference"] if use_exact
                  else (None if what is None else f"finer solve ({what})"),
+                 "side_decay_length": reach,
                  "measured": numbers["decay_length_over_wavelength"],
                  "exact": numbers["exact_decay_length_over_wavelength"],
                  "half_plane": numbers["half_plane_decay_length_over_wavelength"]}
         ratio = numbers["ratio_to_exact"]
-        has_ref = self.F["homogeneous"] or reference is not None
+        has_ref = use_exact or reference is not None
         difference = None if ratio is None or not has_ref else \
             max(abs(ratio - 1), numbers["amplitude_difference"] or 0.0)
         self._resolved(check, difference, bound)
@@ -208,14 +224,18 @@ class Behaviour:
         return check
 
     @staticmethod
-    def _side_window(a, g, FL) -> tuple[np.ndarray, float]:
-        """The middle half of the side, if a free side edge's disturbance (decaying along
-        the side over (H/π)/min(1, √det F/F_aa)) stays out of it; its decay length."""
+    def _side_reach(g, FL) -> float:
+        """How far along the side a free side edge's disturbance reaches: its decay length
+        (H/π)/min(1, √det F/F_aa) (the modes e^{ip(z + ν a)}, Im ν = √det F/F_aa)."""
         Faa, Faz, Fzz = FL
-        reach = g.thickness / np.pi / min(1.0, np.sqrt(Faa * Fzz - Faz ** 2) / Faa)
+        return float(g.thickness / np.pi / min(1.0, np.sqrt(Faa * Fzz - Faz ** 2) / Faa))
+
+    def _side_window(self, a, g, FL) -> tuple[np.ndarray, float]:
+        """The middle half of the side, if a free side edge's disturbance stays out of it."""
+        reach = self._side_reach(g, FL)
         length = g.a1 - g.a0
         inside = np.abs(a - g.centre) <= 0.25 * length
-        return (inside if reach <= 0.25 * length else np.zeros(len(a), bool)), float(reach)
+        return (inside if reach <= 0.25 * length else np.zeros(len(a), bool)), reach
 
     # -- grains: the packing's own answer -------------------------------------------------
     def _grain_samples(self, g, points: int) -> int:

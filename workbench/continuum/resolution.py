@@ -1,9 +1,10 @@
 """Resolution control of the behaviour tests' solves (docs/theory.md §6).
 
 A strongly anisotropic fabric makes the solution vary on a scale sqrt(λmin/λmax) times the
-load's own length (the patch width or the shallowest depth measured; λ/2π for a periodic
-load): the fabric factor's modes e^{iq(a + m_F z)} have Im m_F = √det F / F_zz ≥
-sqrt(λmin/λmax). The a-priori bound asks for a mesh size, per polynomial order, below that
+load's own length (the depth z at which a point load's profile is read: the patch's edges
+are smoothed over sqrt(λmin/λmax) z there; λ/2π for a periodic load): the fabric factor's
+modes e^{iq(a + m_F z)} have Im m_F = √det F / F_zz ≥ sqrt(λmin/λmax).
+The a-priori bound asks for a mesh size, per polynomial order, below that
 feature scale; the a-posteriori check re-solves at p+1 (finite elements) or h/2 and compares.
 Neither reads the solver's residual, which is at rounding whether the mesh resolves the
 solution or not.
@@ -50,23 +51,29 @@ def local_size(params, point) -> float | None:
     return float(min(h, rh + grade * d))
 
 
-def apriori(ratio: float, length: float, params, point) -> dict:
-    """The a-priori bound: feature = sqrt(λmin/λmax) × length against the effective mesh
-    size h/p (finite elements) or h (finite differences) near the load."""
-    feature = math.sqrt(max(ratio, 0.0)) * length
-    hl = local_size(params, point)
+def apriori(factor: float, lengths, params, points) -> dict:
+    """The a-priori bound: features factor × length (one per point where the response is
+    read; factor ≥ sqrt(λmin/λmax), the fabric's own in the side's frame) against the
+    effective mesh size there, h/p (finite elements) or h (finite differences); the worst
+    point decides."""
+    lengths = np.atleast_1d(np.asarray(lengths, float))
+    points = np.atleast_2d(np.asarray(points, float))
+    features = factor * lengths
+    sizes = [local_size(params, p) for p in points]
     order = getattr(params, "order", None)
-    if hl is None:
-        return {"feature_scale": feature, "anisotropy": ratio, "ok": None,
+    if sizes[0] is None:
+        return {"feature_scale": float(features.min()), "factor": factor, "ok": None,
                 "why": "the backend's parameters name no mesh size h"}
     need = FE_POINTS if order else FD_POINTS
-    h_eff = hl / order if order else hl
-    per = feature / h_eff
-    out = {"feature_scale": feature, "anisotropy": ratio, "length": length,
-           "h_local": hl, "order": order, "points_per_feature": per,
-           "points_needed": need, "ok": bool(per >= need)}
+    h_eff = np.array(sizes) / (order or 1)
+    per = features / h_eff
+    k = int(np.argmin(per))
+    out = {"feature_scale": float(features[k]), "factor": factor,
+           "at": [float(v) for v in points[k]], "h_local": float(sizes[k]), "order": order,
+           "points_per_feature": float(per[k]), "points_needed": need,
+           "ok": bool(per[k] >= need)}
     if not out["ok"]:
-        out["advice"] = advice(params, need / per, point)
+        out["advice"] = advice(params, need / per[k], points[k])
     return out
 
 
