@@ -6,7 +6,8 @@ point-load classifier on these exact solutions up to λmax/λmin = 1e6."""
 import numpy as np
 import pytest
 
-from workbench.continuum import exact, probe, saint_venant as sv
+from workbench.continuum import exact, probe
+from workbench.continuum import saint_venant as sv
 from workbench.geometry.domain import rectangle
 
 

@@ -42,7 +42,8 @@ KERNEL_POINTS = 8
 class Media:
     """What the tests can run on: the continuum solve with its parameters, the grains."""
 
-    solve: Callable[[object, object], StressAt] | None = None
+    #: (boundary data, solver parameters or None for the case's) -> a Solution
+    solve: Callable[[object, object], object] | None = None
     params: object = None
     grains: Callable[[dict], tuple[StressAt, dict]] | None = None
     kernel_width: float | None = None
@@ -132,13 +133,16 @@ class Behaviour:
         finer = resolution.finer(self.media.params)
         if finer is None or bound.get("ok") is False:
             return None, None
-        return self.media.solve(boundary, finer), resolution.describe(finer)
+        return self.media.solve(boundary, finer).stress, resolution.describe(finer)
 
     def point_load_check(self, g, depths, samples: int, stress: StressAt | None = None,
                          boundary=None) -> dict:
         t0 = time.perf_counter()
         boundary = boundary or probes.boundary_data(self.domain, g)
-        stress = stress or self.media.solve(boundary, None)
+        residual = None
+        if stress is None:
+            sol = self.media.solve(boundary, None)
+            stress, residual = sol.stress, float(sol.residual)
         a, z, P = probes.profiles(stress, g, depths, samples)
         FL = exact.local_fabric(self.F["mean"], g.along, g.depth_axis, g.inward)
         # where the (mean) fabric's narrow beam is read: a = centre - Re m_F z
@@ -147,7 +151,8 @@ class Behaviour:
         bound = resolution.apriori(narrow, z, self.media.params,
                                    g.point(g.centre - drift * z, z))
         check = {"test": "point_load", "medium": "continuum", "side": g.side,
-                 "depths": z.tolist(), "measured": _profile_numbers(a, z, P, g)}
+                 "depths": z.tolist(), "measured": _profile_numbers(a, z, P, g),
+                 "residual": residual}
         centred = abs(g.centre - 0.5 * (g.a0 + g.a1)) <= 1e-9 * (g.a1 - g.a0)
         ref, window, key = None, np.ones(len(a), bool), "finer"
         if self.F["homogeneous"] and centred:
@@ -194,7 +199,8 @@ class Behaviour:
     def saint_venant_check(self, g) -> dict:
         t0 = time.perf_counter()
         boundary = sv.boundary_data(self.domain, g)
-        stress = self.media.solve(boundary, None)
+        sol = self.media.solve(boundary, None)
+        stress = sol.stress
         mid = g.point(np.array([g.mid]), np.zeros(1))[0]
         thin = min(1.0, 1.0 / _narrow(self.F["samples"], g)[1])
         bound = resolution.apriori(thin, g.wavelength / (2 * np.pi),
@@ -207,7 +213,7 @@ class Behaviour:
         check = {"test": "saint_venant", "medium": "continuum", "side": g.side,
                  "reference": numbers["reference"] if use_exact
                  else (None if what is None else f"finer solve ({what})"),
-                 "side_decay_length": reach,
+                 "side_decay_length": reach, "residual": float(sol.residual),
                  "measured": numbers["decay_length_over_wavelength"],
                  "exact": numbers["exact_decay_length_over_wavelength"],
                  "half_plane": numbers["half_plane_decay_length_over_wavelength"]}
@@ -270,18 +276,9 @@ class Behaviour:
 
     # -- the case's tests -----------------------------------------------------------------
     def saint_venant_geometry(self, spec):
-        g = sv.geometry(self.domain, spec.side, spec.periods, spec.pressure)
-        mesh = None
-        if self.media.solve is not None and self.media.params is not None:
-            mid = g.point(np.array([g.mid]), np.zeros(1))[0]
-            hl = resolution.local_size(self.media.params, mid)
-            order = getattr(self.media.params, "order", None)
-            mesh = None if hl is None else hl / (order or 1)
         kernel = self.media.kernel_width if self.media.grains is not None else None
-        problem = sv.unresolvable(g, mesh, kernel)
-        if problem:
-            raise CaseError(problem, file=self.file, key="verdict.saint_venant.periods")
-        return g
+        params = self.media.params if self.media.solve is not None else None
+        return saint_venant_geometry(self.domain, spec, params, kernel, self.file)
 
     def run(self, specs: dict, probe=None) -> dict | None:
         """Every test of ``specs`` ({"point_load": spec, "saint_venant": spec}) on its media,
@@ -320,12 +317,27 @@ class Behaviour:
                 "grains": grain_answer(grains, checks)}
 
 
+def saint_venant_geometry(domain: Domain, spec, params=None, kernel_width: float | None = None,
+                          file: str | None = None):
+    """The Saint-Venant test's geometry, or a CaseError naming [verdict.saint_venant] periods
+    when the solve (params) or the grains' kernel cannot represent its wavelength."""
+    g = sv.geometry(domain, spec.side, spec.periods, spec.pressure)
+    mesh = None
+    if params is not None:
+        hl = resolution.local_size(params, g.point(np.array([g.mid]), np.zeros(1))[0])
+        mesh = None if hl is None else hl / (getattr(params, "order", None) or 1)
+    problem = sv.unresolvable(g, mesh, kernel_width)
+    if problem:
+        raise CaseError(problem, file=file, key="verdict.saint_venant.periods")
+    return g
+
+
 def solve_checks(checks: list[dict]) -> dict | None:
     """By test: measured, reference, relative difference, resolved flag and advice."""
     if not checks:
         return None
     keys = ("reference", "measured", "exact", "finer", "half_plane", "relative_difference",
-            "rms_difference", "peak_difference", "tolerance", "resolved", "unresolved",
+            "rms_difference", "peak_difference", "tolerance", "residual", "resolved", "unresolved",
             "advice", "why", "apriori", "indicates", "label", "source")
     out: dict = {}
     for c in checks:

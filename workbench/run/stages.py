@@ -209,9 +209,8 @@ def behaviour_media(case: Case, registry: Registry, domain, fabric: FabricField,
         def solve_stress(boundary, params=None):
             backend = registry.get("backend", case.model.solver.backend)()
             with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
-                sol = solve_with_holes(backend, Problem(domain, fabric, boundary),
-                                       params or case.params["solver"])
-            return sol.stress
+                return solve_with_holes(backend, Problem(domain, fabric, boundary),
+                                        params or case.params["solver"])
 
         media.solve, media.params = solve_stress, case.params["solver"]
     if case.model.packing is not None:

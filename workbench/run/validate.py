@@ -82,6 +82,12 @@ def _validate(case: Case, registry: Registry, out, write: bool, run: RunStages |
             _load_values_once(case, domain, fabric, run)
     _packing_size(case, registry)
     _loads_balance(case, registry)
+    if domain is not None and case.model.verdict.saint_venant is not None \
+            and case.model.solver is not None:
+        from workbench.continuum.behaviour import saint_venant_geometry
+
+        saint_venant_geometry(domain, case.model.verdict.saint_venant, case.params["solver"],
+                              file=case.file)
     if refuse_ill_posed and classification is not None and case.model.solver is not None:
         stages.refuse_ill_posed(case, classification)
 
