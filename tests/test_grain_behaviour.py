@@ -18,7 +18,7 @@ def small_case():
     case["fabric"]["kernel_width"] = 3.5
     case["solver"]["h"] = 0.75
     case["verdict"]["point_load"] = {"width": 6.0, "force": 6.0,
-                                     "depths": [4.0, 6.0, 8.0, 10.0, 12.0]}
+                                     "depths": [4.0, 6.0, 8.0, 10.0, 12.0, 14.0]}
     case["verdict"]["saint_venant"] = {"periods": 3}
     return case
 
@@ -40,7 +40,18 @@ def test_behaviour_runs_on_both_media():
     sv = next(t for t in beh["tests"] if t["test"] == "saint_venant"
               and t["medium"] == "continuum")
     assert sv["numbers"]["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
-    assert res.classification.numbers["basis"] == "behaviour"
+    # the grains' behaviour is the packing's answer, beside the type that is the verdict
+    c = res.classification.numbers
+    assert c["basis"] != "behaviour"
+    grains = c["grains"]
+    print(grains)
+    assert grains["transmission"] in ("elastic-like", "ray-like", "no decay")
+    assert grains["equation_type"] == c["type"]
+    assert set(grains) >= {"point_load", "saint_venant", "obeys_continuum", "statement"}
+    if grains["transmission"] != "elastic-like" and c["type"] == "elliptic":
+        assert grains["obeys_continuum"] is False
+        assert "does not obey the continuum theory" in grains["statement"]
+    assert set(c["solve_checks"]) >= {"point_load", "saint_venant", "resolved"}
 
 
 @pytest.mark.slow

@@ -154,13 +154,19 @@ def strip_load(b, force=1.0):
                                            (0.1, [0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2])])
 def test_ideal_half_plane_with_a_finite_patch_has_width_exponent_one(patch, depths):
     """The shipped discrete patch (10 wide, depths 6–18): a plain log-log fit of the FWHM
-    gives 0.67; the fit w² = w0² + (c z)^{2β} gives β = 1 within 0.1."""
+    gives 0.67; the fit w² = w0² + (c z)^{2β} gives β = 1 within 0.1. Five depths are too few
+    for a label (six resolved ones are needed)."""
     g = geometry(rectangle([-60, -40, 60, 0]), "top", patch, 1.0, 0.5)
     r = analyse(strip_load(patch), g, depths, samples=24001)
     assert r["width_exponent"] == pytest.approx(1.0, abs=0.1)
     if patch == 10.0 and depths[0] == 6.0:
         assert r["width_exponent_without_patch"] == pytest.approx(0.67, abs=0.01)
-    assert r["indicates"] == "elliptic" and r["pattern"].startswith("elastic-like")
+    if len(depths) < 6:   # too few depths for a label (the widths are still fitted)
+        assert r["indicates"] is None and "no label" in r["pattern"]
+    else:
+        # the RMS spread of a profile cut at ±60 loses Flamant's 1/a² tails: it grows
+        # slower than z here, but no ray is read
+        assert r["indicates"] == "elliptic" and "ray-like" not in r["pattern"]
 
 
 def test_fixed_channels_are_not_rays():
@@ -174,7 +180,7 @@ def test_fixed_channels_are_not_rays():
     r = analyse(channels, g, list(np.linspace(0.4, 1.6, 7)), samples=4001)
     kinds = [t["kind"] for t in r["tracks"]]
     assert kinds == ["channel", "channel"]
-    assert r["indicates"] == "elliptic" and "channels" in r["pattern"]
+    assert r["indicates"] == "elliptic" and "ray-like" not in r["pattern"]
 
 
 def test_striped_layer_point_load_is_not_called_a_ray():

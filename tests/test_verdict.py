@@ -185,22 +185,22 @@ def test_maps_are_on_the_sample_grid():
         codes.reshape(nx, ny)[2:] == 2)
 
 
-def test_behaviour_outranks_the_prediction():
-    """The graded isotropic layer: the prediction fires, the point-load response is elastic
-    and the periodic load decays like the homogeneous fabric's: elliptic by behaviour, with
-    the disagreement stated."""
+def test_behaviour_is_reported_beside_the_verdict():
+    """The graded isotropic layer: the prediction fires; the point-load response spreads like
+    z and the periodic load decays like a finer solve's. These check the solve
+    (solve_checks) and never decide the verdict."""
     case = copy.deepcopy(read_case("verdict-graded-isotropic.toml"))
     case["solver"]["h"] = 0.05
     res = run_case(load_case(case), write=False)
     assert res.ok, res.error
     c = res.classification
     assert c.numbers["prediction"]["fires"]
-    assert c.verdict == "elliptic" and c.numbers["basis"] == "behaviour"
-    assert "not borne out" in c.numbers["disagreement"]
+    assert c.numbers["basis"] != "behaviour"
     tests = {t["test"]: t for t in c.numbers["behaviour"]["tests"]}
     assert abs(tests["point_load"]["numbers"]["width_exponent"] - 1.0) < 0.15
     sv = tests["saint_venant"]["numbers"]
     assert sv["ratio_to_exact"] == pytest.approx(1.0, abs=0.05)
+    assert c.numbers["solve_checks"]["saint_venant"]["reference"].startswith("finer solve")
 
 
 @pytest.mark.parametrize("kind, fires, tests, verdict, basis, says", [

@@ -173,8 +173,8 @@ def _over(v: float | None, lam: float) -> float | None:
 #: a wavelength needs at least this many mesh sizes (h, or h/p) to be represented
 MESH_PER_WAVELENGTH = 4.0
 #: ... and at least this many coarse-graining kernel widths to survive the averaging
-#: (a Gaussian of width w keeps e^{-(2π w/λ)²/2} of it: 0.29 at λ = 2π w)
-KERNEL_PER_WAVELENGTH = 2 * np.pi
+#: (a Gaussian exp(-r²/2w²) keeps e^{-(2π w/λ)²/2} of it: 0.14 at λ = π w)
+KERNEL_PER_WAVELENGTH = np.pi
 
 
 def unresolvable(g: DecayGeometry, mesh_size: float | None = None,
@@ -188,7 +188,7 @@ def unresolvable(g: DecayGeometry, mesh_size: float | None = None,
                 f"solve cannot represent it; use periods ≤ "
                 f"{int((g.a1 - g.a0) / (MESH_PER_WAVELENGTH * mesh_size))} or a finer mesh")
     if kernel_width is not None and lam < KERNEL_PER_WAVELENGTH * kernel_width:
-        return (f"periods = {g.periods} make the wavelength {lam:.4g}, below 2π kernel widths "
+        return (f"periods = {g.periods} make the wavelength {lam:.4g}, below π kernel widths "
                 f"({kernel_width:.4g} each): coarse-graining averages it away; use periods ≤ "
                 f"{int((g.a1 - g.a0) / (KERNEL_PER_WAVELENGTH * kernel_width))}")
     return None

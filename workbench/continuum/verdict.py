@@ -226,11 +226,12 @@ def decide(numbers: dict) -> Classification:
 
 
 def with_behaviour(c: Classification, behaviour: dict) -> Classification:
-    """The classification with measured behaviour added and the verdict decided again."""
-    numbers = {k: v for k, v in c.numbers.items()
-               if k not in ("basis", "reasons", "disagreement", "prediction")}
-    numbers["behaviour"] = behaviour
+    """The classification with the behaviour tests beside it, the verdict not decided again:
+    on the continuum they check the solve (``solve_checks``), on the grains they are the
+    packing's own answer (``grains``), docs/theory.md §6."""
+    numbers = {**c.numbers, "behaviour": behaviour,
+               "solve_checks": behaviour.get("solve_checks"), "grains": behaviour.get("grains")}
     for t in behaviour.get("tests", []):
         if t["test"] == "point_load" and t["medium"] == "continuum":
             numbers["response"] = t["numbers"]  # the name earlier reports used
-    return decide(numbers)
+    return Classification(c.verdict, numbers)

@@ -20,7 +20,7 @@ from pathlib import Path
 from workbench.case.loader import Case, load_case
 from workbench.case.loads import case_loads
 from workbench.continuum.problem import Problem
-from workbench.continuum.verdict import Classification
+from workbench.continuum.verdict import with_behaviour
 from workbench.errors import StressgeoError
 from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
@@ -236,19 +236,13 @@ class Runner:
             m.verdict.behaviour_tests, probe)
         if out is None:
             return
-        c = res.classification
-        numbers = {**c.numbers, "behaviour": {"tests": out["tests"]},
-                   "solve_checks": out["solve_checks"], "grains": out["grains"]}
-        grains = out["grains"]
+        c, grains = res.classification, out["grains"]
         if grains is not None:
             grains["equation_type"] = c.numbers.get("type")
             if grains.get("obeys_continuum") is False and c.numbers.get("type") != "elliptic":
                 grains["statement"] = None   # the continuum's answer is not elastic-like
                 grains["obeys_continuum"] = None
-        for t in out["tests"]:
-            if t["test"] == "point_load" and t["medium"] == "continuum":
-                numbers["response"] = t["numbers"]  # the name earlier reports used
-        res.classification = Classification(c.verdict, numbers)
+        res.classification = with_behaviour(c, out)
 
     # validation asks for the fabric and verdict of an analytic fabric first, the stages of
     # the run then reuse them: each is computed (or read from the stage cache) once per run
