@@ -23,8 +23,9 @@ import numpy as np
 #: grid points per feature a second-order finite-difference solve needs (measured: the
 #: isotropic point load at h = patch/4 and the periodic load at h = λ/25 are within 2 %)
 FD_POINTS = 3.0
-#: element sizes over the order per feature a finite-element solve of order p needs
-FE_POINTS = 1.0
+#: element sizes over the order per feature a finite-element solve of order p needs (measured:
+#: the 100:1 point load at 3.4 is 8.5 % off its p+1 solve, at 7.8 within 1.2 %)
+FE_POINTS = 6.0
 #: a solve and its check (exact, or the finer solve) agree within this, relative
 TOLERANCE = 0.05
 #: highest order the a-posteriori check raises to before it halves h instead
