@@ -59,7 +59,8 @@ def test_behaviour_runs_on_both_media():
 def test_isostatic_network_decays_slower_than_its_continuum(seed):
     """The shipped grains-behaviour case over four packings: the network's periodic-load
     stress decays at least 2.5× slower than the homogeneous mean fabric's (the continuum with
-    the same fabric within 15 % of it), and its point-load widths do not grow like z."""
+    the same fabric within 15 % of it), reported as the packing's answer "no decay" beside an
+    elliptic type, and its point-load peak widths do not grow like z."""
     case = copy.deepcopy(read_case("grains-behaviour.toml"))
     case["packing"]["seed"] = seed
     res = run_case(load_case(case), write=False)
@@ -71,6 +72,10 @@ def test_isostatic_network_decays_slower_than_its_continuum(seed):
     print(seed, grains["ratio_to_exact"], cont["ratio_to_exact"])
     assert grains["ratio_to_exact"] is None or grains["ratio_to_exact"] > 2.5
     assert cont["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
+    answer = res.classification.numbers["grains"]
+    assert answer["transmission"] == "no decay" and answer["obeys_continuum"] is False
+    assert "does not obey the continuum theory" in answer["statement"]
+    assert res.classification.numbers["solve_checks"]["resolved"]
     pl = tests[("point_load", "grains")]["numbers"]
     betas = [t["width_fit"]["beta"] for t in pl["tracks"]
              if t["kind"] != "short" and t["width_fit"] is not None]
