@@ -94,3 +94,55 @@ def test_behaviour_never_changes_the_verdict():
     assert res.classification.numbers["solve_checks"]["point_load"]["unresolved"]
     assert res.classification.verdict == "elliptic"
     assert res.classification.numbers["basis"] != "behaviour"
+
+
+def _grain_test(name, transmission, numbers):
+    return {"test": name, "medium": "grains", "transmission": transmission,
+            "label": "x", "numbers": numbers}
+
+
+def test_grains_answer_says_where_the_packing_departs_from_the_continuum():
+    from workbench.continuum.behaviour import grain_answer
+
+    sv = {"decay_length_over_wavelength": 1.5, "exact_decay_length_over_wavelength": 0.207,
+          "ratio_to_exact": 7.22}
+    pl = {"spread": {"rms": [1.0, 2.0], "rms_fit": None, "resolved_depths": 6},
+          "pattern": "elastic-like: RMS spread ∝ z^0.92"}
+    out = grain_answer([_grain_test("saint_venant", "no decay", sv),
+                        _grain_test("point_load", "elastic-like", pl)], [])
+    assert out["transmission"] == "no decay" and out["obeys_continuum"] is False
+    assert "7.22× the continuum's exact 0.207" in out["statement"]
+    assert out["saint_venant"]["ratio_to_continuum"] == 7.22
+    both = grain_answer([_grain_test("saint_venant", "elastic-like", {**sv, "ratio_to_exact": 1.1}),
+                         _grain_test("point_load", "elastic-like", pl)], [])
+    assert both["transmission"] == "elastic-like" and both["obeys_continuum"] is True
+    assert both["statement"] is None
+    assert grain_answer([_grain_test("point_load", None, pl)], [])["transmission"] is None
+
+
+def test_resolution_advice_and_finer_parameters():
+    from types import SimpleNamespace
+
+    from pydantic import BaseModel
+
+    from workbench.continuum import resolution
+
+    class FE(BaseModel):
+        h: float
+        order: int = 3
+        refine: list = []
+        refine_h: float | None = None
+        refine_grade: float = 0.5
+
+    fe = FE(h=0.5, order=4, refine=[[0.0, 0.0]], refine_h=0.03)
+    assert resolution.local_size(fe, (0.0, -0.4)) == pytest.approx(0.23)
+    assert resolution.local_size(fe, (3.0, 0.0)) == 0.5
+    assert resolution.finer(fe).order == 5
+    assert resolution.finer(FE(h=0.5, order=8)).h == 0.25
+    b = resolution.apriori(0.01, [0.4], fe, [(0.0, -0.4)])   # feature 0.004 vs 0.23/4
+    assert b["ok"] is False and b["points_per_feature"] == pytest.approx(0.004 / 0.0575)
+    assert "refine_h = " in b["advice"] and "order = 4" in b["advice"]
+    fd = SimpleNamespace(h=0.04)
+    b = resolution.apriori(1.0, [0.4], fd, [(0.0, -0.4)])
+    assert b["ok"] and b["points_per_feature"] == pytest.approx(10.0)
+    assert resolution.apriori(1.0, [0.4], SimpleNamespace(), [(0, 0)])["ok"] is None
