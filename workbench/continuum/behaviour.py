@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum import exact, resolution
+from workbench.continuum import exact, resolution, response, spread
 from workbench.continuum import probe as probes
 from workbench.continuum import saint_venant as sv
 from workbench.continuum.fabric import FabricField
@@ -74,10 +74,7 @@ def _narrow(F: np.ndarray, g) -> tuple[float, float]:
 
 
 def _profile_numbers(a, z, P, g) -> dict:
-    rows = [probes.response.find_peaks_rows(a, P[k:k + 1], z[k:k + 1], g.centre, 0.1)[0]
-            for k in range(len(z))]
-    from workbench.continuum import spread
-
+    rows = response.find_peaks_rows(a, P, z, g.centre, 0.1)
     m = spread.moments(a - g.centre, P)
     return {"peak": [float(v) for v in P.max(axis=1)],
             "fwhm": [max(r["widths"]) if r["widths"] else None for r in rows],
@@ -297,9 +294,7 @@ class Behaviour:
         for name, spec in specs.items():
             media = self.default_media(spec)
             if name == "point_load":
-                from workbench.continuum.probe import geometry
-
-                g = geometry(self.domain, spec.side, spec.width, spec.force, spec.position)
+                g = probes.geometry(self.domain, spec.side, spec.width, spec.force, spec.position)
                 depths = spec.depths or probes.default_depths(g)
                 if "continuum" in media:
                     checks.append(self.point_load_check(g, depths, spec.profile_points))

@@ -229,7 +229,7 @@ def with_behaviour(c: Classification, behaviour: dict) -> Classification:
     """The classification with the behaviour tests beside it, the verdict not decided again:
     on the continuum they check the solve (``solve_checks``), on the grains they are the
     packing's own answer (``grains``), docs/theory.md §6."""
-    numbers = {**c.numbers, "behaviour": behaviour,
+    numbers = {**c.numbers, "behaviour": {"tests": behaviour.get("tests", [])},
                "solve_checks": behaviour.get("solve_checks"), "grains": behaviour.get("grains")}
     for t in behaviour.get("tests", []):
         if t["test"] == "point_load" and t["medium"] == "continuum":
