@@ -18,7 +18,7 @@ def small_case():
     case["fabric"]["kernel_width"] = 3.5
     case["solver"]["h"] = 0.75
     case["verdict"]["point_load"] = {"width": 6.0, "force": 6.0,
-                                     "depths": [4.0, 6.0, 8.0, 10.0, 12.0]}
+                                     "depths": [4.0, 6.0, 8.0, 10.0, 12.0, 14.0]}
     case["verdict"]["saint_venant"] = {"periods": 3}
     return case
 
@@ -40,7 +40,18 @@ def test_behaviour_runs_on_both_media():
     sv = next(t for t in beh["tests"] if t["test"] == "saint_venant"
               and t["medium"] == "continuum")
     assert sv["numbers"]["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
-    assert res.classification.numbers["basis"] == "behaviour"
+    # the grains' behaviour is the packing's answer, beside the type that is the verdict
+    c = res.classification.numbers
+    assert c["basis"] != "behaviour"
+    grains = c["grains"]
+    print(grains)
+    assert grains["transmission"] in ("elastic-like", "ray-like", "no decay")
+    assert grains["equation_type"] == c["type"]
+    assert set(grains) >= {"point_load", "saint_venant", "obeys_continuum", "statement"}
+    if grains["transmission"] != "elastic-like" and c["type"] == "elliptic":
+        assert grains["obeys_continuum"] is False
+        assert "does not obey the continuum theory" in grains["statement"]
+    assert set(c["solve_checks"]) >= {"point_load", "saint_venant", "resolved"}
 
 
 @pytest.mark.slow
@@ -48,7 +59,8 @@ def test_behaviour_runs_on_both_media():
 def test_isostatic_network_decays_slower_than_its_continuum(seed):
     """The shipped grains-behaviour case over four packings: the network's periodic-load
     stress decays at least 2.5× slower than the homogeneous mean fabric's (the continuum with
-    the same fabric within 15 % of it), and its point-load widths do not grow like z."""
+    the same fabric within 15 % of it), reported as the packing's answer "no decay" beside an
+    elliptic type, and its point-load peak widths do not grow like z."""
     case = copy.deepcopy(read_case("grains-behaviour.toml"))
     case["packing"]["seed"] = seed
     res = run_case(load_case(case), write=False)
@@ -60,6 +72,10 @@ def test_isostatic_network_decays_slower_than_its_continuum(seed):
     print(seed, grains["ratio_to_exact"], cont["ratio_to_exact"])
     assert grains["ratio_to_exact"] is None or grains["ratio_to_exact"] > 2.5
     assert cont["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
+    answer = res.classification.numbers["grains"]
+    assert answer["transmission"] == "no decay" and answer["obeys_continuum"] is False
+    assert "does not obey the continuum theory" in answer["statement"]
+    assert res.classification.numbers["solve_checks"]["resolved"]
     pl = tests[("point_load", "grains")]["numbers"]
     betas = [t["width_fit"]["beta"] for t in pl["tracks"]
              if t["kind"] != "short" and t["width_fit"] is not None]
