@@ -14,10 +14,11 @@ import numpy as np
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
+from workbench.continuum.equation_type import require_elliptic
 from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
-from workbench.errors import FabricError, SolverError
+from workbench.errors import SolverError
 from workbench.services.factors import splu
 
 # one-sided 4th-order first derivative weights on 5 points
@@ -167,12 +168,9 @@ class FiniteDifferenceBackend(Backend):
         nx, ny, E = g.nx, g.ny, g.size
         I, J = g.nodes()
         pts = g.points(I, J)
+        require_elliptic(problem.fabric, problem.domain, "fd")   # the verdict's certificate
         fab = problem.fabric.evaluate(pts)
-        lmin, lmax = eigenvalues(fab.F)
-        if np.any(lmin <= 0):
-            k = int(np.argmin(lmin))
-            raise FabricError(f"fd: the fabric is not positive definite at ({pts[k, 0]:.4g}, "
-                              f"{pts[k, 1]:.4g}) (smallest eigenvalue {lmin[k]:.4g})")
+        _, lmax = eigenvalues(fab.F)
         dxx, dyy, dxy = second_derivatives(g, I, J)
         Fxx, Fxy, Fyy = fab.F[:, 0, 0], fab.F[:, 0, 1], fab.F[:, 1, 1]
         W = sps.diags(Fxx) @ dxx + sps.diags(2 * Fxy) @ dxy + sps.diags(Fyy) @ dyy

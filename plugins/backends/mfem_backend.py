@@ -29,10 +29,11 @@ import numpy as np
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
+from workbench.continuum.equation_type import require_elliptic
 from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
-from workbench.errors import FabricError, SolverError
+from workbench.errors import SolverError
 
 from .mfem_linalg import linear_solve
 
@@ -156,7 +157,6 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
     Lv = np.empty_like(Mv)
     fvec = np.zeros(disc.ndofs)
     min_eig = np.inf
-    where_min = None
     for e in _chunks(disc.ne, chunk):
         g = disc.geometry(e, B, dB, shared=True)
         W = np.abs(g.det) * wq                                      # (m, r)
@@ -164,10 +164,7 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
         fab = problem.fabric.evaluate(g.x.reshape(-1, 2))           # all quadrature points
         F = fab.F.reshape(m, nr, 2, 2)
         div = fab.div.reshape(m, nr, 2)
-        lmin, _ = eigenvalues(fab.F)
-        k = int(np.argmin(lmin))
-        if lmin[k] < min_eig:
-            min_eig, where_min = float(lmin[k]), g.x.reshape(-1, 2)[k]
+        min_eig = min(min_eig, float(eigenvalues(fab.F)[0].min()))
         ref = ~disc.curved_elem[e] & np.all(F == F[:, :1], axis=(1, 2, 3)) \
             & np.all(div == 0.0, axis=(1, 2))
         if ref.any():
@@ -182,9 +179,6 @@ def assemble(disc, problem: Problem, chunk: int = 2048):
             f = problem.rhs(x[:, 0], x[:, 1]).reshape(len(e), len(wq))
             fvec += np.bincount(disc.dofs[e].ravel(), ((W * f) @ B).ravel(),
                                 minlength=disc.ndofs)
-    if min_eig <= 0:
-        raise FabricError(f"mfem: the fabric is not positive definite at ({where_min[0]:.4g}, "
-                          f"{where_min[1]:.4g}) (smallest eigenvalue {min_eig:.4g})")
     return Mv, Av, Lv, fvec, boundary_load(disc, problem), min_eig
 
 
@@ -455,6 +449,7 @@ class MFEMBackend(Backend):
         """One solve at the given order and mesh size."""
         from .mfem_fe import Discretisation
 
+        require_elliptic(problem.fabric, problem.domain, "mfem")   # the verdict's certificate
         times: dict[str, float] = {}
         cpu0 = time.process_time()
         t0 = time.perf_counter()

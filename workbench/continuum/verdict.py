@@ -1,19 +1,19 @@
-"""Elliptic or hyperbolic: the case verdict of docs/theory.md §6, with its three ingredients apart.
+"""The case verdict (docs/theory.md §6): the equation's type, the paper's prediction beside it.
 
-1. Type, from the principal symbol |k|²(k·F·k) over the whole domain: ``elliptic`` where F
-   is definite everywhere (λmin/λmax > the tolerance at every sample point), ``degenerate``
-   when some region has λmin/λmax within the tolerance of 0, ``mixed`` when some region has a
-   negative eigenvalue; the area fractions are reported however small. The solver accepts
-   only ``elliptic`` (the clamped problem is ill-posed otherwise).
-2. Prediction, the paper's dispersion criterion with the gradient term (prediction.py):
-   reported with its numbers; never evidence of transmission by itself.
-3. Behaviour, measured on solves (point-load response, Saint-Venant decay; behaviour.py).
+1. Type, from the principal symbol |k|²(k·F·k), certified on the whole closed domain by
+   :mod:`workbench.continuum.equation_type` (samples, then local minimisation of λmin/λmax):
+   ``elliptic`` where F is definite everywhere, ``degenerate`` (parabolic on a set) or
+   ``mixed`` (a region with a negative eigenvalue), with where and the area. The solver
+   accepts only ``elliptic``, by the same certificate.
+2. Prediction, the paper's dispersion criterion with and without the gradient term
+   (prediction.py): reported with its numbers as the paper's heuristic, with the reason it
+   does not decide (a frozen-coefficient argument; the operator is the composition Δ ∘ L_F
+   of two elliptic factors wherever F is definite).
+3. Behaviour measured on solves (point-load response, Saint-Venant decay) checks the solve
+   (``solve_checks``); on the grain network it is the packing's own answer (``grains``).
 
-The verdict is ``elliptic`` or ``hyperbolic`` with ``basis``: ``behaviour`` when any was
-measured (hyperbolic if any measured test shows hyperbolic transmission), else ``type`` when
-the type is not elliptic (verdict hyperbolic) or when the prediction does not fire (verdict
-elliptic), else ``prediction`` (verdict hyperbolic, predicted only). Where prediction and
-behaviour disagree, ``disagreement`` says so.
+**The verdict is the type**, with ``basis = "type"``; neither the prediction nor a measured
+behaviour ever sets it.
 """
 
 from __future__ import annotations
@@ -22,17 +22,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
+from workbench.continuum.equation_type import DEFINITE_TOLERANCE, TypeCertificate, certify
+from workbench.continuum.fabric import FabricField, FabricSample
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
 from workbench.geometry.domain import Domain
 
-__all__ = ["Classification", "classify", "definite_everywhere", "boundary_definiteness",
-           "sample_points",
+__all__ = ["Classification", "classify", "definite_everywhere", "sample_points",
            "sample_grid", "with_behaviour", "largest_generalised_eigenvalue",
-           "DEFINITE_TOLERANCE"]
+           "DEFINITE_TOLERANCE", "PREDICTION_WHY"]
 
-#: default tolerance on λmin/λmax below which F counts as degenerate
-DEFINITE_TOLERANCE = 1e-9
+#: why the paper's criterion does not decide the verdict (docs/theory.md §6)
+PREDICTION_WHY = (
+    "the paper's criterion freezes the coefficients of Δ(F:∇∇ψ) and keeps the (ΔF):∇∇ψ term "
+    "while dropping terms of the same size; its wavelength 2π/k* (k*² ~ |ΔF|/|F|) is of the "
+    "order of the length on which F varies, not short against it as freezing requires (see "
+    "frozen_justified_fraction). The operator is the "
+    "composition Δ ∘ L_F with L_F ψ = F:∇∇ψ: where F is definite both factors are elliptic "
+    "with a maximum principle, and by Liouville's theorem no bounded propagating mode exists, "
+    "whatever the gradients of F. The type decides; the prediction does not")
 
 
 def sample_grid(domain: Domain, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,27 +73,6 @@ class Classification:
         return {"verdict": self.verdict, **self.numbers}
 
 
-def _type(F: np.ndarray, tol: float) -> tuple[str, dict, np.ndarray]:
-    lmin, lmax = eigenvalues(F)
-    scale = np.maximum(np.abs(lmax), np.abs(lmin))
-    ratio = np.where(scale > 0, lmin / np.where(scale > 0, scale, 1), 0.0)
-    negative = ratio < -tol
-    degenerate = np.abs(ratio) <= tol
-    n = len(F)
-    kind = "mixed" if negative.any() else "degenerate" if degenerate.any() else "elliptic"
-    numbers = {
-        "type": kind,
-        "tolerance": tol,
-        "min_eigenvalue_ratio": float(ratio.min()),
-        "min_eigenvalue": float(lmin.min()),
-        "max_eigenvalue": float(lmax.max()),
-        "negative_area_fraction": float(negative.sum() / n),
-        "degenerate_area_fraction": float(degenerate.sum() / n),
-    }
-    code = np.where(negative, 2, np.where(degenerate, 1, 0))
-    return kind, numbers, np.stack([ratio, code])
-
-
 #: maps are written only up to this many grid cells (report.json stays small)
 MAP_CELLS = 40_000
 
@@ -113,124 +99,100 @@ def _maps(domain: Domain, samples: int, arrays: dict[str, np.ndarray]) -> dict:
 def classify(fabric: FabricField, domain: Domain, *, area_threshold: float = 0.05,
              coarse_graining_scale: float | None = None, samples: int = 80,
              tolerance: float = DEFINITE_TOLERANCE, maps: bool = True,
-             sample: FabricSample | None = None) -> Classification:
-    """Type and prediction (no behaviour yet: see with_behaviour). ``sample``: the fabric
-    at sample_points(domain, samples), when the caller has evaluated it already."""
+             sample: FabricSample | None = None, boundary: np.ndarray | None = None,
+             boundary_sample: FabricSample | None = None) -> Classification:
+    """The verdict (the certified type) and the prediction beside it (no behaviour yet: see
+    with_behaviour). ``sample``: the fabric at sample_points(domain, samples), and
+    ``boundary_sample`` at the ``boundary`` points, when the caller has evaluated them."""
     pts, _ = sample_points(domain, samples)
     fs = fabric.evaluate(pts) if sample is None else sample
-    kind, type_numbers, (ratio, code) = _type(fs.F, tolerance)
+    cert, arrays0 = certify(fabric, domain, tolerance=tolerance, samples=samples, sample=fs,
+                            boundary=boundary, boundary_sample=boundary_sample)
     L = domain.diameter
     lcg = fabric.coarse_graining_scale if coarse_graining_scale is None else coarse_graining_scale
-    prediction, arrays = predict(fabric, fs, pts, code == 0, L, float(lcg), area_threshold)
+    prediction, arrays = predict(fabric, fs, pts, arrays0["type_code"] == 0, L, float(lcg),
+                                 area_threshold)
     numbers: dict = {
-        "type": kind,
+        "type": cert.type,
         "area_threshold": area_threshold,
         "domain_scale_L": L,
         "coarse_graining_scale": float(lcg),
         "samples": len(pts),
-        "principal_symbol": type_numbers,
+        "principal_symbol": cert.as_dict(),
         "dispersion": prediction,
         "behaviour": None,
     }
     if maps:
-        numbers["maps"] = _maps(domain, samples, {"min_eigenvalue_ratio": ratio,
-                                                  "type_code": code, **arrays})
+        numbers["maps"] = _maps(domain, samples, {**arrays0, **arrays})
     return decide(numbers)
 
 
-def boundary_definiteness(F: np.ndarray, points: np.ndarray,
-                          tol: float = DEFINITE_TOLERANCE) -> dict | None:
-    """Where F (at points of the boundary, which the cell centres of the verdict's grid do
-    not reach) is not definite by the type test: its type there, the point of the smallest
-    λmin/λmax and that ratio; None where it is definite at every point."""
-    kind, numbers, (ratio, _) = _type(F, tol)
-    if kind == "elliptic":
-        return None
-    x, y = points[int(np.argmin(ratio))]
-    return {"type": kind, "point": [float(x), float(y)],
-            "min_eigenvalue_ratio": numbers["min_eigenvalue_ratio"]}
-
-
 def definite_everywhere(classification: Classification) -> bool:
-    """The type is elliptic, and F is definite on the boundary too when it was sampled there
-    (``principal_symbol.boundary``): what the solver accepts."""
-    return classification.numbers["type"] == "elliptic" and \
-        not classification.numbers["principal_symbol"].get("boundary")
-
-
-def _type_reason(ps: dict) -> str:
-    if ps["type"] == "mixed":
-        return (f"type mixed: F has a negative eigenvalue on {ps['negative_area_fraction']:.1%}"
-                f" of the domain (min λmin/λmax {ps['min_eigenvalue_ratio']:.3g}); the "
-                "principal symbol is indefinite there and the clamped problem is ill-posed")
-    if ps["type"] == "degenerate":
-        return (f"type degenerate: λmin/λmax within {ps['tolerance']:.0e} of 0 on "
-                f"{ps['degenerate_area_fraction']:.1%} of the domain (parabolic there)")
-    return (f"type elliptic: F definite everywhere (min λmin/λmax "
-            f"{ps['min_eigenvalue_ratio']:.3g} > {ps['tolerance']:.0e})")
+    """What the solver accepts: the certified type is elliptic (equation_type)."""
+    return classification.numbers["principal_symbol"]["type"] == "elliptic"
 
 
 def _prediction_reason(d: dict, threshold: float) -> str:
     w0 = d["without_gradient"]
-    text = (f"prediction (dispersion criterion with the gradient term): real wavenumbers with "
-            f"wavelength between the coarse-graining scale and L on "
-            f"{d['oscillatory_area_fraction']:.1%} of the domain (threshold {threshold:.0%}; "
-            f"k* max {d['k_star_max']:.3g}; without the gradient term "
-            f"{w0['oscillatory_area_fraction']:.1%})")
+    text = (f"the paper's prediction (dispersion criterion, a heuristic that does not decide): "
+            f"real wavenumbers with wavelength between the coarse-graining scale and L on "
+            f"{d['oscillatory_area_fraction']:.1%} of the domain with the gradient term, "
+            f"{w0['oscillatory_area_fraction']:.1%} without it (threshold {threshold:.0%}; "
+            f"k* max {d['k_star_max']:.3g}, {w0['k_star_max']:.3g} without)")
     if d["oscillatory_area_fraction"] > 0:
         text += (f"; frozen coefficients justified (2π/k* < ℓ_F) on "
                  f"{d['frozen_justified_fraction']:.1%}")
     return text
 
 
+def _certificate(ps: dict) -> TypeCertificate:
+    return TypeCertificate(**{k: (tuple(v) if k == "min_point" else v) for k, v in ps.items()})
+
+
 def decide(numbers: dict) -> Classification:
-    """The verdict, its basis, reasons and disagreement, from type, prediction, behaviour."""
-    ps, d, beh = numbers["principal_symbol"], numbers["dispersion"], numbers["behaviour"]
+    """The verdict (the type), its reasons, and the prediction as the paper's heuristic."""
+    ps, d = numbers["principal_symbol"], numbers["dispersion"]
     threshold = numbers["area_threshold"]
-    reasons = [_type_reason(ps), _prediction_reason(d, threshold)]
-    measured = [t for t in (beh or {}).get("tests", []) if t.get("indicates") is not None]
-    disagreement = None
-    if measured:
-        hyper = [t for t in measured if t["indicates"] == "hyperbolic"]
-        verdict, basis = ("hyperbolic" if hyper else "elliptic"), "behaviour"
-        reasons += [f"behaviour ({t['medium']}, {t['test']}): {t['label']}" for t in measured]
-        media = {m: ("hyperbolic" if any(t["medium"] == m for t in hyper) else "elliptic")
-                 for m in {t["medium"] for t in measured}}
-        notes = []
-        if d["fires"] and not hyper:
-            notes.append("the prediction fires (real wavenumbers on "
-                         f"{d['oscillatory_area_fraction']:.1%} of the domain) but every "
-                         "measured behaviour is elliptic: the prediction is not borne out")
-        elif hyper and not d["fires"]:
-            notes.append("the prediction does not fire but a measured behaviour is "
-                         "hyperbolic-like: " + "; ".join(f"{t['medium']} {t['test']}"
-                                                         for t in hyper))
-        if len(set(media.values())) > 1:
-            notes.append("continuum and grain network disagree: "
-                         + ", ".join(f"{m} {v}" for m, v in sorted(media.items())))
-        disagreement = "; ".join(notes) or None
-    elif ps["type"] != "elliptic":
-        verdict, basis = "hyperbolic", "type"
-    elif d["fires"]:
-        verdict, basis = "hyperbolic", "prediction"
-        reasons.append("predicted only: no behaviour was measured, so this is not evidence of "
-                       "hyperbolic transmission (ask for [verdict.point_load] or "
-                       "[verdict.saint_venant])")
-    else:
-        verdict, basis = "elliptic", "type"
-    out = {**numbers, "basis": basis, "reasons": reasons, "disagreement": disagreement,
-           "prediction": {"fires": d["fires"],
-                          "oscillatory_area_fraction": d["oscillatory_area_fraction"],
-                          "k_star_max": d["k_star_max"]}}
-    return Classification(verdict, out)
+    kind = ps["type"]
+    reasons = [_certificate(ps).reason()]
+    if ps.get("warning"):
+        reasons.append(ps["warning"])
+    reasons.append(_prediction_reason(d, threshold))
+    w0 = d["without_gradient"]
+    prediction = {"fires": d["fires"],
+                  "oscillatory_area_fraction": d["oscillatory_area_fraction"],
+                  "k_star_max": d["k_star_max"],
+                  "without_gradient": {"fires": w0["fires"],
+                                       "oscillatory_area_fraction":
+                                           w0["oscillatory_area_fraction"],
+                                       "k_star_max": w0["k_star_max"]},
+                  "frozen_justified_fraction": d["frozen_justified_fraction"],
+                  "decides": False, "why": PREDICTION_WHY}
+    out = {**numbers, "type": kind, "verdict": kind, "basis": "type", "reasons": reasons,
+           "prediction": prediction, "solve_checks": numbers.get("solve_checks"),
+           "grains": numbers.get("grains")}
+    return Classification(kind, out)
 
 
 def with_behaviour(c: Classification, behaviour: dict) -> Classification:
-    """The classification with measured behaviour added and the verdict decided again."""
-    numbers = {k: v for k, v in c.numbers.items()
-               if k not in ("basis", "reasons", "disagreement", "prediction")}
+    """The classification with measured behaviour added; the verdict stays the type.
+
+    Continuum tests are checks of the solve (``solve_checks``), grain-network tests the
+    packing's own answer (``grains``); the behaviour module may fill both in its own form."""
+    numbers = {k: v for k, v in c.numbers.items() if k not in ("reasons", "prediction")}
     numbers["behaviour"] = behaviour
-    for t in behaviour.get("tests", []):
+    tests = behaviour.get("tests", [])
+    for t in tests:
         if t["test"] == "point_load" and t["medium"] == "continuum":
             numbers["response"] = t["numbers"]  # the name earlier reports used
+    summary = {m: [{"test": t["test"], "indicates": t.get("indicates"), "label": t.get("label")}
+                   for t in tests if t["medium"] == m] for m in ("continuum", "grains")}
+    if behaviour.get("solve_checks") is not None:
+        numbers["solve_checks"] = behaviour["solve_checks"]
+    elif summary["continuum"]:
+        numbers["solve_checks"] = {"tests": summary["continuum"], "decides": False}
+    if behaviour.get("grains") is not None:
+        numbers["grains"] = behaviour["grains"]
+    elif summary["grains"]:
+        numbers["grains"] = {"tests": summary["grains"], "decides": False}
     return decide(numbers)

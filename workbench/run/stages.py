@@ -75,36 +75,33 @@ def packing_domain(case: Case, packing: Packing, network: ContactNetwork,
 
 
 def classify_fabric(case: Case, fabric: FabricField, domain: Domain,
-                    sample=None) -> Classification:
-    """The verdict from the fabric alone (docs/theory.md §6)."""
+                    sample=None, boundary=None, boundary_sample=None) -> Classification:
+    """The verdict from the fabric alone: its certified type (docs/theory.md §6)."""
     from workbench.continuum.verdict import classify
 
     v = case.model.verdict
     return classify(fabric, domain, area_threshold=v.area_threshold,
                     coarse_graining_scale=v.coarse_graining_scale, samples=v.grid_points,
-                    tolerance=v.definite_tolerance, maps=v.maps, sample=sample)
+                    tolerance=v.definite_tolerance, maps=v.maps, sample=sample,
+                    boundary=boundary, boundary_sample=boundary_sample)
 
 
 def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classification:
     """The verdict, after checking that the fabric is finite on the verdict's grid and the
     domain's boundary points (never a verdict on NaN); the fabric is evaluated once for
-    both."""
+    both, and the type certificate searches from both."""
     import numpy as np
 
     from workbench.case import values
-    from workbench.continuum.verdict import boundary_definiteness, sample_points
+    from workbench.continuum.verdict import sample_points
 
     grid, _ = sample_points(domain, case.model.verdict.grid_points)
     _, boundary = values.sample_points(domain)
     points = np.concatenate([grid, boundary])
     sample = values.sample_fabric(fabric, points)
     values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
-    out = classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
-    edge = boundary_definiteness(sample.F[len(grid):], boundary,
-                                 case.model.verdict.definite_tolerance)
-    if edge is not None:   # the backends evaluate F on the boundary too: they would refuse
-        out.numbers["principal_symbol"]["boundary"] = edge
-    return out
+    return classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))), boundary,
+                           sample.take(slice(len(grid), None)))
 
 
 def fabric_report(case: Case, fabric: FabricField, domain: Domain,
@@ -157,26 +154,15 @@ def floquet(case: Case, fabric: FabricField, domain: Domain) -> dict:
 
 
 def refuse_ill_posed(case: Case, classification: Classification) -> None:
-    """No solve where F is not definite: the clamped problem is ill-posed (§6)."""
+    """No solve where F is not definite: the clamped problem is ill-posed (§6). The reason is
+    the verdict's own (the type certificate's), word for word."""
     from workbench.continuum.verdict import definite_everywhere
 
     if definite_everywhere(classification):
         return
-    ps = classification.numbers["principal_symbol"]
-    if ps["type"] == "elliptic":   # definite inside, not on the boundary
-        b = ps["boundary"]
-        raise FabricError(
-            f"{case.file}: [solver] refused: the fabric is definite inside the domain but not "
-            f"on its boundary (type {b['type']} at (x, y) = ({b['point'][0]:.6g}, "
-            f"{b['point'][1]:.6g}), λmin/λmax {b['min_eigenvalue_ratio']:.3g}), so the "
-            "boundary-value problem is ill-posed there (docs/theory.md §6); a run reports the "
-            "verdict")
     raise FabricError(
-        f"{case.file}: [solver] refused: the type is {ps['type']}, the fabric is not positive "
-        f"definite everywhere (negative eigenvalue on {ps['negative_area_fraction']:.1%}, "
-        f"|λmin/λmax| ≤ {ps['tolerance']:.0e} on {ps['degenerate_area_fraction']:.1%} of the "
-        f"domain, min eigenvalue {ps['min_eigenvalue']:.4g}), so the boundary-value problem "
-        "is ill-posed there (docs/theory.md §6); a run reports the verdict")
+        f"{case.file}: [solver] refused: {classification.numbers['reasons'][0]} "
+        "(docs/theory.md §6); a run reports the verdict")
 
 
 def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tuple:
