@@ -310,11 +310,13 @@ def test_run_replaces_previous_files_as_a_set_with_normal_modes(tmp_path):
         # the same case made to fail at the solve: no stale solution.vtu beside its report
         p.write_text(case_text(fxx='"-1.0"'))
         status, _, err = cli("run", p)
-        assert status == 2 and "not positive definite" in err
+        assert status == 2 and "[solver] refused: type mixed: F has a negative eigenvalue on " \
+            "100% of the domain" in err
         assert sorted(os.listdir(out)) == ["report.json"]
         rep = json.loads((out / "report.json").read_text())
         assert rep["status"] == "failed" and rep["stage"] == "solve"
-        assert rep["verdict"] == "hyperbolic" and rep["exit_code"] == 2
+        assert rep["verdict"] == "mixed" and rep["exit_code"] == 2
+        assert rep["classification"]["reasons"][0] in rep["error"]
         assert not [f for f in os.listdir(tmp_path) if f.startswith(".")]  # no staging left
     finally:
         os.umask(old)

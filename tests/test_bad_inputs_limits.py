@@ -70,18 +70,19 @@ def test_switches_that_are_smooth_in_the_domain_run(tmp_path, fxx, loading):
 
 
 @pytest.mark.parametrize("fxx, kind, fragment", [
-    ("-1.0", "mixed", "negative eigenvalue on 100.0%"),
-    ("x - 0.05", "mixed", "negative eigenvalue on 5.0%"),   # 2 of the 40 columns of cells
-    ("1e-12", "degenerate", "≤ 1e-09 on 100.0% of the domain"),
+    ("-1.0", "mixed", "negative eigenvalue on 100% of the domain"),
+    ("x - 0.05", "mixed", "negative eigenvalue on 5% of the domain"),   # x < 0.05 of [0, 1]
+    ("1e-12", "degenerate", "≤ 1e-09 on 100% of the domain"),
 ])
 def test_check_refuses_a_solve_on_a_fabric_that_is_not_definite(tmp_path, fxx, kind, fragment):
     """The message of `check` is the one `run` gives after reporting the verdict."""
     p = write(tmp_path, case_text(fxx=f'"{fxx}"').replace("[case]", "[verdict]\n"
                                                           "grid_points = 40\n[case]"))
-    line = refused(p, f"[solver] refused: the type is {kind}", fragment)
+    line = refused(p, f"[solver] refused: type {kind}", fragment)
     assert refused(p, command="run") == line
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert rep["verdict"] == "hyperbolic" and rep["stage"] == "solve" and rep["exit_code"] == 2
+    assert rep["verdict"] == kind and rep["stage"] == "solve" and rep["exit_code"] == 2
+    assert rep["classification"]["reasons"][0] in line   # the verdict's reason, verbatim
     # without a solve there is nothing to refuse: the verdict is the answer
     q = write(tmp_path, case_text(fxx=f'"{fxx}"').split("[solver]")[0], "verdict.toml")
     assert cli("check", q)[0] == 0
@@ -89,18 +90,17 @@ def test_check_refuses_a_solve_on_a_fabric_that_is_not_definite(tmp_path, fxx, k
 
 def test_a_fabric_degenerate_only_on_the_boundary_is_refused_by_check_too(tmp_path):
     """atan2(y, y) is π/4 inside the unit square and 0 on its side y = 0: the verdict's cell
-    centres never see it, the backends do (found by the fuzz test)."""
+    centres never see it, its boundary samples do (found by the fuzz test): the type is
+    degenerate on that side, and the refusal says so."""
     p = write(tmp_path, case_text(fxx='"atan2(y, y)"'))
     line = both_refuse(p)
-    assert line == (f"error: {p}: [solver] refused: the fabric is definite inside the domain "
-                    "but not on its boundary (type degenerate at (x, y) = (0, 0), λmin/λmax "
-                    "0), so the boundary-value problem is ill-posed there (docs/theory.md §6); "
-                    "a run reports the verdict")
-    ps = json.loads((tmp_path / "out" / "report.json").read_text())["classification"][
-        "principal_symbol"]
-    assert ps["type"] == "elliptic" and ps["min_eigenvalue_ratio"] == pytest.approx(np.pi / 4)
-    assert ps["boundary"] == {"type": "degenerate", "point": [0.0, 0.0],
-                              "min_eigenvalue_ratio": 0.0}
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    ps = rep["classification"]["principal_symbol"]
+    assert rep["verdict"] == ps["type"] == "degenerate"
+    assert ps["min_eigenvalue_ratio"] == 0.0 and ps["min_point"][1] == 0.0
+    assert ps["where"]["bbox"][1] == ps["where"]["bbox"][3] == 0.0     # the side y = 0
+    assert line == (f"error: {p}: [solver] refused: {rep['classification']['reasons'][0]} "
+                    "(docs/theory.md §6); a run reports the verdict")
 
 
 @pytest.mark.parametrize("loading, fxx, key, fragment", [

@@ -124,7 +124,7 @@ def check_and_run(case_path: Path) -> tuple[int, int]:
     if code_c == 0 and code_r != 0:   # accepted, then refused cleanly: it says why
         assert (case_path.parent / "out" / "report.json").is_file() or "output" in err_r
         # check classifies an analytic fabric as the run does: it predicts this refusal
-        assert "not positive definite everywhere" not in err_r or "[packing]" in \
+        assert "[solver] refused: type" not in err_r or "[packing]" in \
             case_path.read_text(errors="replace"), (err_c, err_r)
     return code_c, code_r
 

@@ -40,7 +40,10 @@ def test_behaviour_runs_on_both_media():
     sv = next(t for t in beh["tests"] if t["test"] == "saint_venant"
               and t["medium"] == "continuum")
     assert sv["numbers"]["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
-    assert res.classification.numbers["basis"] == "behaviour"
+    # the grains' behaviour is the packing's answer, beside the type that is the verdict
+    assert res.classification.numbers["basis"] == "type"
+    assert res.classification.verdict == res.classification.numbers["type"] == "elliptic"
+    assert res.classification.numbers["grains"] is not None
 
 
 @pytest.mark.slow

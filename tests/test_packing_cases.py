@@ -16,7 +16,8 @@ def test_imported_dem_packing_runs_to_verdict_and_report(tmp_path):
     res = run_case(CASES / "dem-lammps.toml", out=tmp_path)
     assert res.ok, res.error
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert rep["verdict"] in ("elliptic", "hyperbolic")
+    # a loop fabric Σ t tᵀ of a packing with loops everywhere is definite: elliptic by type
+    assert rep["verdict"] == rep["classification"]["type"] == "elliptic"
     net = rep["network"]
     assert net["euler_ok"] and net["N"] == 320
     assert net["N_C"] == net["N_L"] + net["N_RG"]        # periodic in x: a strip

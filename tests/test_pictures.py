@@ -312,7 +312,7 @@ def test_case_page_in_chromium(rendered, browser, case):
     for src, complete, width in images:
         assert complete and width > 0, f"{case}: {src} did not load"
     verdict = browser.find_element("id", "verdict").text
-    assert report["verdict"] in ("elliptic", "hyperbolic")
+    assert report["verdict"] == report["classification"]["type"]
     assert verdict == f"verdict: {report['verdict']}"
     basis = browser.find_element("id", "basis").text
     assert report["classification"]["reasons"][0] in basis

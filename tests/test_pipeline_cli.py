@@ -75,9 +75,10 @@ def test_ill_posed_solve_is_refused_but_reported(tmp_path):
     out = run_cli("run", str(p))
     assert out.returncode == 2
     assert "Traceback" not in out.stderr
-    assert "not positive definite" in out.stderr
+    assert "[solver] refused: type mixed" in out.stderr
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert rep["status"] == "failed" and rep["verdict"] == "hyperbolic"
+    assert rep["status"] == "failed" and rep["verdict"] == "mixed"
+    assert rep["classification"]["reasons"][0] in rep["error"]
     assert "ill-posed" in rep["error"]
     assert case["case"]["name"] == rep["case"]["name"]
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".")]  # no temp files left

@@ -34,7 +34,8 @@ def test_degenerate_fabric_is_refused():
     for kappa in (1e10, 1e17):  # the verdict's tolerance calls λmin = 1e-10 degenerate
         res = _solve(kappa)
         assert not res.ok
-        assert "positive definite" in str(res.error)
+        assert res.classification.verdict == "degenerate"
+        assert "refused: type degenerate" in str(res.error)
 
 
 def test_loads_scale_exactly():

@@ -245,10 +245,11 @@ def test_failed_case_is_recorded_and_others_run(tmp_path, capsys):
     path = tmp_path / "s.sweep.toml"
     path.write_text(text)
     assert main(["sweep", str(path), "--out", str(tmp_path / "cli"), "--workers", "1"]) == 1
-    assert "not positive definite" in capsys.readouterr().err
+    assert "refused: type mixed" in capsys.readouterr().err
     df = run_sweep(sweep, out=tmp_path / "api", workers=1, summary=False)
     assert list(df["status"]) == ["ok", "failed", "ok"]
-    assert "not positive definite" in df["error"][1] and df["verdict"][1] == "hyperbolic"
+    assert "refused: type mixed" in df["error"][1] and df["verdict"][1] == "mixed"
+    assert list(df["verdict"]) == ["elliptic", "mixed", "elliptic"]
     assert df["sigma_l2_rel"][0] < 1e-2 and np.isnan(df["sigma_l2_rel"][1])
 
 

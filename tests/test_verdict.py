@@ -1,5 +1,5 @@
-"""The verdict of docs/theory.md §6: type and prediction against closed forms, and the verdict's
-basis when behaviour is or is not measured."""
+"""The verdict of docs/theory.md §6: type and prediction against closed forms; the verdict is
+the type, whether or not the prediction fires or behaviour is measured."""
 
 import copy
 
@@ -37,21 +37,32 @@ def test_homogeneous_is_elliptic_by_type():
 
 def test_degenerate_fabric_is_not_elliptic_and_is_refused():
     c = verdict("verdict-degenerate.toml")
-    assert c.numbers["type"] == "degenerate" and c.verdict == "hyperbolic"
-    assert c.numbers["basis"] == "type"
+    assert c.numbers["type"] == "degenerate" and c.verdict == "degenerate"
+    assert c.numbers["basis"] == "type" and c.numbers["verdict"] == "degenerate"
     assert c.numbers["principal_symbol"]["degenerate_area_fraction"] == 1.0
+    assert c.numbers["principal_symbol"]["where"]["bbox"] == [0.0, 0.0, 2.0, 1.0]
     case = read_case("verdict-degenerate.toml")
     case["solver"] = {"backend": "fd", "h": 0.1}
     case["loading"] = {"kind": "uniform", "stress": {"xx": 1.0, "yy": 1.0, "xy": 0.0}}
     res = run_case(load_case(case), write=False)
-    assert not res.ok and "type is degenerate" in str(res.error)
+    # refused for the verdict's own reason, word for word
+    assert not res.ok and res.classification.verdict == "degenerate"
+    assert c.numbers["reasons"][0].startswith("type degenerate")
+    assert c.numbers["reasons"][0] in str(res.error)
 
 
 def test_small_negative_region_is_mixed():
-    """Fyy = x - 0.05 on [0, 2]: negative on 2.5 % (2 of the 80 sample columns)."""
+    """Fyy = x - 0.05 on [0, 2]: negative on 2.5 % (the strip x < 0.05), most negative at
+    x = 0 where λmin/λmax = -0.05."""
     c = verdict("verdict-negative.toml")
-    assert c.numbers["type"] == "mixed" and c.verdict == "hyperbolic"
-    assert c.numbers["principal_symbol"]["negative_area_fraction"] == pytest.approx(0.025)
+    ps = c.numbers["principal_symbol"]
+    assert c.numbers["type"] == "mixed" and c.verdict == "mixed"
+    assert ps["negative_area_fraction"] == pytest.approx(0.025)
+    assert ps["where"]["area"] == pytest.approx(0.05)
+    x0, y0, x1, y1 = ps["where"]["bbox"]
+    assert x0 == 0.0 and x1 == pytest.approx(0.05, abs=ps["where"]["area_resolution"] ** 0.5)
+    assert (y0, y1) == (0.0, 1.0)
+    assert ps["min_eigenvalue_ratio"] == pytest.approx(-0.05) and ps["min_point"][0] == 0.0
 
 
 def test_tolerance_sets_degenerate():
@@ -76,9 +87,12 @@ def test_graded_isotropic_prediction_in_closed_form():
     assert d["oscillatory_area_fraction"] == pytest.approx(np.pi * r2 / 16, abs=0.01)
     assert d["without_gradient"]["oscillatory_area_fraction"] == d["oscillatory_area_fraction"]
     assert d["frozen_justified_fraction"] == 0.0
-    # predicted only, not measured: hyperbolic on the basis of the prediction, and says so
-    assert c.verdict == "hyperbolic" and c.numbers["basis"] == "prediction"
-    assert any("predicted only" in r for r in c.numbers["reasons"])
+    # the criterion fires, but F is definite: the verdict is the type, and the prediction is
+    # reported as the paper's heuristic that does not decide
+    assert d["fires"] and c.numbers["prediction"]["fires"]
+    assert c.verdict == "elliptic" and c.numbers["basis"] == "type"
+    assert c.numbers["prediction"]["decides"] is False
+    assert any(r.startswith("the paper's prediction") for r in c.numbers["reasons"])
 
 
 def test_stripes_without_and_with_the_gradient_term():
@@ -185,47 +199,57 @@ def test_maps_are_on_the_sample_grid():
         codes.reshape(nx, ny)[2:] == 2)
 
 
-def test_behaviour_outranks_the_prediction():
+def test_neither_prediction_nor_behaviour_sets_the_verdict():
     """The graded isotropic layer: the prediction fires, the point-load response is elastic
-    and the periodic load decays like the homogeneous fabric's: elliptic by behaviour, with
-    the disagreement stated."""
+    and the periodic load decays like the homogeneous fabric's: elliptic by type, the
+    behaviour reported as checks of the solve."""
     case = copy.deepcopy(read_case("verdict-graded-isotropic.toml"))
     case["solver"]["h"] = 0.05
     res = run_case(load_case(case), write=False)
     assert res.ok, res.error
     c = res.classification
-    assert c.numbers["prediction"]["fires"]
-    assert c.verdict == "elliptic" and c.numbers["basis"] == "behaviour"
-    assert "not borne out" in c.numbers["disagreement"]
+    assert c.numbers["prediction"]["fires"] and not c.numbers["prediction"]["decides"]
+    assert c.verdict == "elliptic" and c.numbers["basis"] == "type"
+    checks = c.numbers["solve_checks"]
+    assert checks["decides"] is False
+    assert {t["test"] for t in checks["tests"]} == {"point_load", "saint_venant"}
     tests = {t["test"]: t for t in c.numbers["behaviour"]["tests"]}
     assert abs(tests["point_load"]["numbers"]["width_exponent"] - 1.0) < 0.15
     sv = tests["saint_venant"]["numbers"]
     assert sv["ratio_to_exact"] == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("kind, fires, tests, verdict, basis, says", [
-    ("elliptic", False, [], "elliptic", "type", None),
-    ("elliptic", True, [], "hyperbolic", "prediction", None),
-    ("mixed", False, [], "hyperbolic", "type", None),
-    ("elliptic", True, [("continuum", "elliptic")], "elliptic", "behaviour", "not borne out"),
-    ("elliptic", False, [("continuum", "elliptic"), ("grains", "hyperbolic")], "hyperbolic",
-     "behaviour", "continuum and grain network disagree"),
-    ("elliptic", False, [("grains", None)], "elliptic", "type", None),
+@pytest.mark.parametrize("kind, fires, tests", [
+    ("elliptic", False, []),
+    ("elliptic", True, []),
+    ("mixed", False, []),
+    ("degenerate", True, []),
+    ("elliptic", True, [("continuum", "elliptic")]),
+    ("elliptic", False, [("continuum", "hyperbolic"), ("grains", "hyperbolic")]),
+    ("mixed", True, [("continuum", "elliptic")]),
+    ("elliptic", False, [("grains", None)]),
 ])
-def test_decide_combines_type_prediction_behaviour(kind, fires, tests, verdict, basis, says):
-    from workbench.continuum.verdict import decide
+def test_the_verdict_is_the_type_whatever_prediction_and_behaviour_say(kind, fires, tests):
+    from workbench.continuum.verdict import decide, with_behaviour
 
     ps = {"type": kind, "tolerance": 1e-9, "min_eigenvalue_ratio": 0.5,
+          "min_point": [0.0, 0.0], "where": None,
           "negative_area_fraction": 0.1 if kind == "mixed" else 0.0,
-          "degenerate_area_fraction": 0.0}
+          "degenerate_area_fraction": 0.1 if kind == "degenerate" else 0.0}
+    w0 = {"oscillatory_area_fraction": 0.3 if fires else 0.0, "k_star_max": 1.0,
+          "fires": fires}
     d = {"fires": fires, "oscillatory_area_fraction": 0.3 if fires else 0.0, "k_star_max": 1.0,
-         "frozen_justified_fraction": 0.0,
-         "without_gradient": {"oscillatory_area_fraction": 0.0}}
-    beh = {"tests": [{"test": "saint_venant", "medium": m, "indicates": i, "label": "x"}
-                     for m, i in tests]} if tests else None
+         "frozen_justified_fraction": 0.0, "without_gradient": w0}
     c = decide({"type": kind, "area_threshold": 0.05, "principal_symbol": ps, "dispersion": d,
-                "behaviour": beh})
-    assert c.verdict == verdict and c.numbers["basis"] == basis
-    assert (c.numbers["disagreement"] is None) == (says is None)
-    if says:
-        assert says in c.numbers["disagreement"]
+                "behaviour": None})
+    if tests:
+        beh = {"tests": [{"test": "saint_venant", "medium": m, "indicates": i, "label": "x",
+                          "numbers": {}} for m, i in tests]}
+        c = with_behaviour(c, beh)
+        media = {m for m, _ in tests}
+        assert (c.numbers["solve_checks"] is not None) == ("continuum" in media)
+        assert (c.numbers["grains"] is not None) == ("grains" in media)
+    assert c.verdict == kind and c.numbers["verdict"] == kind and c.numbers["basis"] == "type"
+    assert c.numbers["prediction"]["fires"] == fires
+    assert c.numbers["prediction"]["decides"] is False
+    assert c.numbers["reasons"][0].startswith(f"type {kind}")

@@ -7,7 +7,7 @@ body { font-family: sans-serif; margin: 1.5em auto; max-width: 1200px; padding: 
 h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
 .verdict { font-size: 1.3em; padding: 0.6em 1em; border-radius: 6px; background: #eef3f8;
            border-left: 6px solid #2166ac; }
-.verdict.hyperbolic { background: #fbeee6; border-left-color: #b2182b; }
+.verdict.mixed, .verdict.degenerate { background: #fbeee6; border-left-color: #b2182b; }
 .failed { background: #fde8e8; border-left: 6px solid #c00; padding: 0.6em 1em; }
 table { border-collapse: collapse; margin: 0.4em 0 1em 0; font-size: 0.92em; }
 th, td { border: 1px solid #ddd; padding: 0.25em 0.6em; text-align: left; vertical-align: top; }

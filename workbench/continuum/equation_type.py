@@ -30,7 +30,7 @@ from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
 from workbench.errors import FabricError
 from workbench.geometry.domain import Domain
 
-__all__ = ["TypeCertificate", "certify", "require_elliptic", "point_ratio",
+__all__ = ["TypeCertificate", "certify", "require_elliptic", "point_ratio", "type_reason",
            "DEFINITE_TOLERANCE", "NEAR_DEGENERATE"]
 
 #: default tolerance on λmin/λmax below which F counts as degenerate
@@ -70,22 +70,7 @@ class TypeCertificate:
 
     def reason(self) -> str:
         """The type in one sentence, with the numbers that decided it."""
-        x, y = self.min_point
-        at = f"at (x, y) = ({x:.6g}, {y:.6g})"
-        if self.type == "mixed":
-            w = self.where or {}
-            return (f"type mixed: F has a negative eigenvalue on a region of area fraction "
-                    f"{self.negative_area_fraction:.3g} (area {w.get('area', 0.0):.3g}, "
-                    f"bounding box {_box(w)}; min λmin/λmax {self.min_eigenvalue_ratio:.3g} "
-                    f"{at}); the principal symbol is indefinite there and the clamped problem "
-                    "is ill-posed")
-        if self.type == "degenerate":
-            w = self.where or {}
-            return (f"type degenerate: |λmin/λmax| ≤ {self.tolerance:.0e} (parabolic) on a set "
-                    f"of area fraction {self.degenerate_area_fraction:.3g} within the bounding "
-                    f"box {_box(w)} (min λmin/λmax {self.min_eigenvalue_ratio:.3g} {at})")
-        return (f"type elliptic: F definite on the whole domain (min λmin/λmax "
-                f"{self.min_eigenvalue_ratio:.3g} {at}, > {self.tolerance:.0e})")
+        return type_reason(self.as_dict())
 
     def as_dict(self) -> dict:
         return {"type": self.type, "tolerance": self.tolerance,
@@ -100,6 +85,29 @@ class TypeCertificate:
 def _box(where: dict) -> str:
     b = where.get("bbox")
     return "[]" if b is None else "[" + ", ".join(f"{v:.4g}" for v in b) + "]"
+
+
+def _share(fraction: float) -> str:
+    return (f"{100 * fraction:.3g}% of the domain" if fraction > 0 else
+            "a set of no measurable area (below the sub-samples' resolution)")
+
+
+def type_reason(ps: dict) -> str:
+    """The sentence of TypeCertificate.reason from its report numbers (as_dict)."""
+    x, y = ps.get("min_point") or (float("nan"), float("nan"))
+    at = f"min λmin/λmax {ps['min_eigenvalue_ratio']:.3g} at (x, y) = ({x:.6g}, {y:.6g})"
+    w = ps.get("where") or {}
+    if ps["type"] == "mixed":
+        return (f"type mixed: F has a negative eigenvalue on "
+                f"{_share(ps['negative_area_fraction'])} (area {w.get('area', 0.0):.3g}, "
+                f"within the box {_box(w)}; {at}): the principal symbol is indefinite there "
+                "and the clamped problem is ill-posed")
+    if ps["type"] == "degenerate":
+        return (f"type degenerate: |λmin/λmax| ≤ {ps['tolerance']:.0e} on "
+                f"{_share(ps['degenerate_area_fraction'])}, within the box {_box(w)} ({at}): "
+                "parabolic there, and the clamped problem is ill-posed")
+    return (f"type elliptic: F is definite on the whole domain ({at}, above the tolerance "
+            f"{ps['tolerance']:.0e})")
 
 
 def point_ratio(F: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.continuum.equation_type import DEFINITE_TOLERANCE, TypeCertificate, certify
+from workbench.continuum.equation_type import DEFINITE_TOLERANCE, certify, type_reason
 from workbench.continuum.fabric import FabricField, FabricSample
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
 from workbench.geometry.domain import Domain
@@ -145,16 +145,12 @@ def _prediction_reason(d: dict, threshold: float) -> str:
     return text
 
 
-def _certificate(ps: dict) -> TypeCertificate:
-    return TypeCertificate(**{k: (tuple(v) if k == "min_point" else v) for k, v in ps.items()})
-
-
 def decide(numbers: dict) -> Classification:
     """The verdict (the type), its reasons, and the prediction as the paper's heuristic."""
     ps, d = numbers["principal_symbol"], numbers["dispersion"]
     threshold = numbers["area_threshold"]
     kind = ps["type"]
-    reasons = [_certificate(ps).reason()]
+    reasons = [type_reason(ps)]
     if ps.get("warning"):
         reasons.append(ps["warning"])
     reasons.append(_prediction_reason(d, threshold))
