@@ -8,6 +8,8 @@ import pytest
 from workbench import load_case, run_case
 from workbench.continuum.equation_type import point_ratio
 
+from .conftest import read_case
+
 #: the negative disk of the issue: Fyy = 1 - 1.05 exp(-r²/w²), negative for r < w √ln 1.05
 CENTRE, W = (0.3137, 0.6291), 0.045
 DISK = f"1 - 1.05*exp(-((x - {CENTRE[0]})**2 + (y - {CENTRE[1]})**2)/{W}**2)"
@@ -50,7 +52,7 @@ def test_a_zero_on_a_line_the_grid_misses_is_degenerate():
                          np.stack([0 * x, (x - 2 ** -0.5) ** 2], -1)], -2)
 
     assert grid_min_ratio(F_of) > 1e-7
-    c = run(case({"Fxx": "1", "Fyy": "(x - 1/sqrt(2))**2"})).classification
+    c = run(read_case("verdict-line.toml")).classification
     ps = c.numbers["principal_symbol"]
     assert ps["type"] == "degenerate" and c.verdict == "degenerate"
     assert abs(ps["min_eigenvalue_ratio"]) <= 1e-9
@@ -63,7 +65,9 @@ def test_a_zero_on_a_line_the_grid_misses_is_degenerate():
 def test_a_negative_disk_inside_one_cell_is_mixed_with_its_area():
     """Negative on a disk of radius 0.0099 (area 3.1e-4 of the unit square), smaller than
     the 80 × 80 grid's cells can resolve; found, located and measured (sub-cell area)."""
-    res = run(case({"Fxx": "1", "Fyy": DISK}))
+    shipped = read_case("verdict-disk.toml")
+    assert shipped["fabric"]["Fyy"].replace(" ", "") == DISK.replace(" ", "")
+    res = run(shipped)
     ps = res.classification.numbers["principal_symbol"]
     assert ps["type"] == "mixed" and res.classification.verdict == "mixed"
     assert ps["min_eigenvalue_ratio"] == pytest.approx(-0.05, rel=1e-6)
@@ -111,7 +115,9 @@ def test_a_negative_sliver_at_a_curved_boundary_is_found_along_it():
 def test_rotating_definite_fabric_is_elliptic_though_the_criterion_fires():
     """F = R(πx/2) diag(1, 0.1) Rᵀ on [-4, 4] × [-3, 0]: λmin/λmax = 0.1 everywhere; the
     paper's criterion finds real wavenumbers on most of the layer, and does not decide."""
-    c = run(case(ROTATING, bounds=(-4.0, -3.0, 4.0, 0.0))).classification
+    shipped = read_case("verdict-rotating.toml")
+    assert shipped["fabric"] == {"estimator": "expression", **ROTATING}
+    c = run(shipped).classification
     n = c.numbers
     assert c.verdict == "elliptic" and n["type"] == "elliptic" and n["basis"] == "type"
     assert n["verdict"] == "elliptic"
@@ -151,8 +157,6 @@ def test_a_constant_fabric_needs_no_search():
 def test_the_grain_kernel_field_is_certified_too():
     """A coarse-grained synthetic packing: the search runs on the kernel field and finds a
     ratio no larger than the grid's."""
-    from .conftest import read_case
-
     res = run(read_case("synthetic-isotropic.toml"))
     ps = res.classification.numbers["principal_symbol"]
     assert ps["type"] == "elliptic" and ps["search"]["starts"] > 0
@@ -265,3 +269,26 @@ def test_the_prediction_is_the_frozen_symbol_of_the_expansion():
                      np.array(G0, float)[None], np.array([th]))
     expected = s ** 2 * (a[0, 0] * s ** 2 - 2j * b[0, 0] * s - c[0, 0])
     assert value == pytest.approx(expected, rel=1e-12)
+
+
+def test_the_solver_accepts_exactly_what_the_verdict_accepts(tmp_path, monkeypatch):
+    """λmin/λmax = 5e-10: elliptic at the case's tolerance 1e-10 and solved (also when the
+    verdict is read back from the stage cache), degenerate and refused at the default 1e-9;
+    the backend never judges the fabric by another tolerance than the verdict's."""
+    from workbench.continuum import equation_type
+
+    monkeypatch.setenv("STRESSGEO_CACHE_DIR", str(tmp_path))
+    c = case({"Fxx": "1", "Fyy": "5e-10*(1 + 0.1*x)"}, solver={"backend": "fd", "h": 0.1},
+             loading={"kind": "uniform", "stress": {"xx": 1.0, "yy": 1.0, "xy": 0.0}},
+             verdict={"definite_tolerance": 1e-10})
+    for _ in range(2):
+        res = run_case(load_case(c), write=False, cache=True)
+        assert res.ok, res.error
+        assert res.classification.verdict == "elliptic"
+        assert res.classification.numbers["principal_symbol"]["warning"]
+        assert res.errors["sigma_l2_rel"] < 1e-10
+        equation_type._MEMO.clear()     # as in a new process: the cached verdict decides
+    c.pop("verdict")
+    res = run_case(load_case(c), write=False, cache=True)
+    assert not res.ok and res.classification.verdict == "degenerate"
+    assert res.classification.numbers["reasons"][0] in str(res.error)

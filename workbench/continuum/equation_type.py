@@ -30,7 +30,8 @@ from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
 from workbench.errors import FabricError
 from workbench.geometry.domain import Domain
 
-__all__ = ["TypeCertificate", "certify", "require_elliptic", "point_ratio", "type_reason",
+__all__ = ["TypeCertificate", "certify", "require_elliptic", "remember", "point_ratio",
+           "type_reason",
            "DEFINITE_TOLERANCE", "NEAR_DEGENERATE"]
 
 #: default tolerance on λmin/λmax below which F counts as degenerate
@@ -71,6 +72,14 @@ class TypeCertificate:
     def reason(self) -> str:
         """The type in one sentence, with the numbers that decided it."""
         return type_reason(self.as_dict())
+
+    @classmethod
+    def from_dict(cls, numbers: dict) -> TypeCertificate:
+        """The certificate from its report numbers (as_dict)."""
+        fields = {k: numbers.get(k) for k in cls.__dataclass_fields__}
+        fields["min_point"] = tuple(fields["min_point"] or (float("nan"), float("nan")))
+        fields["search"] = fields["search"] or {}
+        return cls(**fields)
 
     def as_dict(self) -> dict:
         return {"type": self.type, "tolerance": self.tolerance,
@@ -411,11 +420,19 @@ def certify(fabric: FabricField, domain: Domain, *, tolerance: float = DEFINITE_
     cert = TypeCertificate(kind, tolerance, float(R[k]), (float(P[k, 0]), float(P[k, 1])),
                            float(LM.min()), float(lmax_all.max(initial=0.0)), neg_frac,
                            deg_frac, where, warning, search)
+    remember(fabric, domain, cert)
+    return cert, {"min_eigenvalue_ratio": ratio, "type_code": grid_code}
+
+
+def remember(fabric: FabricField, domain: Domain, cert: TypeCertificate | dict) -> None:
+    """Make ``cert`` the certificate :func:`require_elliptic` uses for this fabric object on
+    this domain (a verdict read back from the stage cache is remembered this way)."""
+    if isinstance(cert, dict):
+        cert = TypeCertificate.from_dict(cert)
     try:
         _MEMO.setdefault(fabric, {})[_domain_key(domain)] = cert
     except TypeError:   # a fabric that cannot be weakly referenced: nothing remembered
         pass
-    return cert, {"min_eigenvalue_ratio": ratio, "type_code": grid_code}
 
 
 def require_elliptic(fabric: FabricField, domain: Domain, who: str) -> TypeCertificate:

@@ -227,11 +227,15 @@ class Runner:
         return self._fabric
 
     def verdict(self, domain, fabric):
-        """The verdict stage's result (the stage cache's when its inputs are unchanged)."""
+        """The verdict stage's result (the stage cache's when its inputs are unchanged); its
+        type certificate is the one the backends then accept or refuse the fabric by."""
         if self._verdict is None:
+            from workbench.continuum.equation_type import remember
+
             self._verdict = self.cached(
                 "verdict", _VERDICT_READS,
                 lambda: stages.checked_verdict(self.case, fabric, domain))
+            remember(fabric, domain, self._verdict.numbers["principal_symbol"])
         return self._verdict
 
     def _discrete(self, result: RunResult, network) -> None:
