@@ -11,8 +11,9 @@ from workbench.continuum.equation_type import point_ratio
 from .conftest import read_case
 
 #: the negative disk of the issue: Fyy = 1 - 1.05 exp(-r²/w²), negative for r < w √ln 1.05
-CENTRE, W = (0.3137, 0.6291), 0.045
-DISK = f"1 - 1.05*exp(-((x - {CENTRE[0]})**2 + (y - {CENTRE[1]})**2)/{W}**2)"
+CENTRE, W = (0.3137, -1.3709), 0.045
+DISK = f"1 - 1.05*exp(-((x - {CENTRE[0]})**2 + (y + {-CENTRE[1]})**2)/{W}**2)"
+LAYER = (-4.0, -3.0, 4.0, 0.0)
 R0 = W * np.sqrt(np.log(1.05))
 #: F = R(πx/2) diag(1, 0.1) Rᵀ
 ROTATING = {"Fxx": "cos(pi*x/2)**2 + 0.1*sin(pi*x/2)**2",
@@ -62,17 +63,20 @@ def test_a_zero_on_a_line_the_grid_misses_is_degenerate():
     assert where["bbox"][3] - where["bbox"][1] > 0.5      # spread along the line
 
 
-def test_a_negative_disk_inside_one_cell_is_mixed_with_its_area():
-    """Negative on a disk of radius 0.0099 (area 3.1e-4 of the unit square), smaller than
-    the 80 × 80 grid's cells can resolve; found, located and measured (sub-cell area)."""
+def test_a_negative_disk_between_the_samples_is_mixed_with_its_area():
+    """Negative on a disk of radius 0.0099 (1.3e-5 of the layer) that no cell centre of the
+    grid (spacing 0.1) reaches; found, located and measured on refined sub-cells."""
     shipped = read_case("verdict-disk.toml")
     assert shipped["fabric"]["Fyy"].replace(" ", "") == DISK.replace(" ", "")
+    assert shipped["domain"]["bounds"] == list(LAYER)
     res = run(shipped)
     ps = res.classification.numbers["principal_symbol"]
+    assert 2 not in res.classification.numbers["maps"]["type_code"]   # the grid sees none
     assert ps["type"] == "mixed" and res.classification.verdict == "mixed"
     assert ps["min_eigenvalue_ratio"] == pytest.approx(-0.05, rel=1e-6)
     assert ps["min_point"] == pytest.approx(CENTRE, abs=1e-5)
-    assert ps["negative_area_fraction"] == pytest.approx(np.pi * R0 ** 2, rel=0.03)
+    assert ps["where"]["area"] == pytest.approx(np.pi * R0 ** 2, rel=0.01)
+    assert ps["negative_area_fraction"] == pytest.approx(np.pi * R0 ** 2 / 24, rel=0.01)
     x0, y0, x1, y1 = ps["where"]["bbox"]
     assert x0 == pytest.approx(CENTRE[0] - R0, abs=2e-3) and x1 == pytest.approx(
         CENTRE[0] + R0, abs=2e-3)
@@ -82,7 +86,7 @@ def test_a_negative_disk_inside_one_cell_is_mixed_with_its_area():
 def test_the_negative_disk_is_refused_by_verdict_and_solvers_for_one_reason():
     """The run refuses the solve with the verdict's own reason; a backend called through the
     API (no verdict stage) refuses with the same sentence: no contradiction."""
-    c = case({"Fxx": "1", "Fyy": DISK}, solver={"backend": "fd", "h": 0.05},
+    c = case({"Fxx": "1", "Fyy": DISK}, bounds=LAYER, solver={"backend": "fd", "h": 0.1},
              loading={"kind": "uniform", "stress": {"xx": 1.0, "yy": 1.0, "xy": 0.0}})
     res = run(c)
     reason = res.classification.numbers["reasons"][0]
@@ -137,7 +141,11 @@ def test_definite_fabric_with_short_wave_noise_is_elliptic():
     c = run(case(NOISE, bounds=(-4.0, -3.0, 4.0, 0.0))).classification
     assert c.verdict == "elliptic" and c.numbers["basis"] == "type"
     assert c.numbers["principal_symbol"]["min_eigenvalue_ratio"] > 0.99
-    assert c.numbers["prediction"]["decides"] is False
+    # the paper's criterion fires on the noise (on most of the layer without the gradient
+    # term), and does not decide
+    p = c.numbers["prediction"]
+    assert p["fires"] and p["without_gradient"]["oscillatory_area_fraction"] > 0.5
+    assert p["decides"] is False
 
 
 def test_nearly_degenerate_definite_fabric_is_elliptic_with_a_warning():

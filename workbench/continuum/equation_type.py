@@ -41,8 +41,12 @@ NEAR_DEGENERATE = 1e-3
 #: local minimisations started per objective inside Ω, and along the boundary
 STARTS = 8
 BOUNDARY_STARTS = 6
-#: sub-samples per side of each grid cell around a non-definite region (area measure)
+#: sub-samples per side of each grid cell around a non-definite region (area measure); a
+#: region resolved by fewer than RESOLVED of them is measured again one level finer, at
+#: most REFINE_DEPTH times
 SUBCELLS = 16
+RESOLVED = 256
+REFINE_DEPTH = 2
 #: boundary samples per piece when the caller gives none
 BOUNDARY_SAMPLES = 257
 
@@ -281,11 +285,41 @@ def _local_minima(fld: _Field, domain: Domain, pts: np.ndarray, shape, inside, r
     return np.concatenate(found)
 
 
+def _measure(fabric, domain, origin, centres, dx, dy, floor, tol, depth=0):
+    """Negative and degenerate area within the cells (centres, dx × dy), from SUBCELLS²
+    sub-samples each; where fewer than RESOLVED sub-samples are non-definite, the sub-cells
+    at and around them are measured again one level finer (up to REFINE_DEPTH levels).
+    Returns the two areas, the non-definite points, the samples taken and the finest
+    sub-cell area."""
+    s = (np.arange(SUBCELLS) + 0.5) / SUBCELLS - 0.5
+    su, sv = np.meshgrid(s * dx, s * dy, indexing="ij")
+    sub = (centres[:, None, :] + np.stack([su.ravel(), sv.ravel()], 1)[None]).reshape(-1, 2)
+    inside = domain.contains(sub) if len(sub) else np.zeros(0, bool)
+    code = np.zeros(len(sub), int)
+    if inside.any():
+        with np.errstate(all="ignore"):
+            code[inside] = _codes(point_ratio(fabric.evaluate(sub[inside]).F, floor)[0], tol)
+    sdx, sdy = dx / SUBCELLS, dy / SUBCELLS
+    bad = code != 0
+    neg, deg = (code == 2).sum() * sdx * sdy, (code == 1).sum() * sdx * sdy
+    if depth < REFINE_DEPTH and 0 < bad.sum() < RESOLVED:
+        # sub-cells lie on the lattice origin + (m + 1/2)(sdx, sdy): take the 3×3 around each
+        # non-definite one; their coarse count is replaced by the finer measure
+        m = np.floor((sub[bad] - origin) / (sdx, sdy)).astype(np.int64)
+        m = np.unique((m[:, None, :] + np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1]),
+                                                -1).reshape(1, 9, 2)).reshape(-1, 2), axis=0)
+        fine = origin + (m + 0.5) * (sdx, sdy)
+        n2, d2, pts, count, area = _measure(fabric, domain, origin, fine, sdx, sdy, floor, tol,
+                                            depth + 1)
+        return n2, d2, pts, len(sub) + count, area
+    return float(neg), float(deg), sub[bad], len(sub), float(sdx * sdy)
+
+
 def _region(fabric, domain, xs, ys, inside_full, code_full, seeds, floor, tol):
     """Area fractions (negative, degenerate) of the non-definite set, the non-definite
     sub-sample points, their count and the area one sub-sample stands for. Cells whose 3×3
     neighbourhood is non-definite at every sample count whole; the other cells at and around
-    non-definite samples and minima (``seeds``) are measured on SUBCELLS² sub-samples."""
+    non-definite samples and minima (``seeds``) are measured on sub-samples (_measure)."""
     nx, ny = len(xs), len(ys)
     dx, dy = xs[1] - xs[0], ys[1] - ys[0]
     code = code_full.reshape(nx, ny)
@@ -302,22 +336,13 @@ def _region(fabric, domain, xs, ys, inside_full, code_full, seeds, floor, tol):
             near |= Pm[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
             whole &= Pc[1 + di:1 + di + nx, 1 + dj:1 + dj + ny] == code
     I, J = np.nonzero(near & ~whole)
-    s = (np.arange(SUBCELLS) + 0.5) / SUBCELLS - 0.5
-    su, sv = np.meshgrid(s * dx, s * dy, indexing="ij")
-    sub = np.stack([(xs[I][:, None] + su.ravel()).ravel(),
-                    (ys[J][:, None] + sv.ravel()).ravel()], 1)
-    inside = domain.contains(sub) if len(sub) else np.zeros(0, bool)
-    with np.errstate(all="ignore"):
-        ratio, _ = point_ratio(fabric.evaluate(sub[inside]).F, floor) if inside.any() \
-            else (np.zeros(0), None)
-    scode = np.zeros(len(sub), int)
-    scode[inside] = _codes(ratio, tol)
-    per_cell = SUBCELLS ** 2
-    cells = inside_full.sum()
-    neg = (scode == 2).sum() / per_cell + (whole & (code == 2)).sum()
-    deg = (scode == 1).sum() / per_cell + (whole & (code == 1)).sum()
-    return (float(neg / cells), float(deg / cells), sub[scode != 0], len(sub),
-            float(dx * dy / per_cell))
+    origin = np.array([xs[0] - 0.5 * dx, ys[0] - 0.5 * dy])
+    neg, deg, pts, count, area = _measure(fabric, domain, origin,
+                                          np.stack([xs[I], ys[J]], 1), dx, dy, floor, tol)
+    total = inside_full.sum() * dx * dy
+    neg += (whole & (code == 2)).sum() * dx * dy
+    deg += (whole & (code == 1)).sum() * dx * dy
+    return float(neg / total), float(deg / total), pts, count, area
 
 
 #: certificates per fabric object, by (domain, tolerance, samples), so a backend asked to
