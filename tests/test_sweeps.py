@@ -335,6 +335,8 @@ def check_stripe_table(df) -> None:
         assert abs(measured - expected) <= step, (a, measured, expected)
         # with the gradient term, one-directional stripes admit no real wavenumber
         assert (part["oscillatory_area_fraction"] <= threshold).all()
+    # definite stripes: elliptic by type wherever the criterion fires or not
+    assert (df["verdict"] == "elliptic").all() and (df["basis"] == "type").all()
 
 
 def test_stripe_sweep_prediction_changes_at_the_criterion_period(tmp_path):

@@ -185,12 +185,16 @@ class _Field:
                 G = np.stack([(Fs[0] - Fs[1]), (Fs[2] - Fs[3])], 1) / (2 * self.step)
             rho, lam, drho, dlam = _objectives(fs.F, G, self.S)
         ok = np.isfinite(rho) & np.isfinite(drho).all(1) & np.isfinite(dlam).all(1)
-        if inside:
+        if inside and not _is_box(self.domain):   # a box is its bounds: L-BFGS-B keeps to it
             ok &= self.domain.contains(pts)
         for arr, grad in ((rho, drho), (lam, dlam)):
             arr[~ok] = 2.0
             grad[~ok] = 0.0
         return rho, lam, drho, dlam, fs.F
+
+
+def _is_box(domain: Domain) -> bool:
+    return domain.shape == "rectangle" and len(domain.loops) == 1
 
 
 def _grid_minima(values: np.ndarray, shape: tuple[int, int], inside: np.ndarray,
@@ -257,7 +261,7 @@ def _local_minima(fld: _Field, domain: Domain, pts: np.ndarray, shape, inside, r
     lo = (np.array([x0, y0]) - c) / L
     hi = (np.array([x1, y1]) - c) / L
     found = [c + L * _minimise(interior, z0, lo, hi)]
-    if not (domain.shape == "rectangle" and len(domain.loops) == 1) and len(bpts):
+    if not _is_box(domain) and len(bpts):
         pieces = domain.pieces
         picks = [np.argsort(v, kind="stable")[:BOUNDARY_STARTS] for v in (brho, blam)]
         nb0 = len(picks[0])
