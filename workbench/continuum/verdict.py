@@ -154,6 +154,11 @@ def decide(numbers: dict) -> Classification:
     if ps.get("warning"):
         reasons.append(ps["warning"])
     reasons.append(_prediction_reason(d, threshold))
+    grains = numbers.get("grains")
+    if isinstance(grains, dict) and grains.get("tests"):
+        reasons.append("the grain network's own response (the packing's answer, beside the "
+                       "equation's type): " + "; ".join(f"{t['test']}: {t['label']}"
+                                                        for t in grains["tests"]))
     w0 = d["without_gradient"]
     prediction = {"fires": d["fires"],
                   "oscillatory_area_fraction": d["oscillatory_area_fraction"],
@@ -183,12 +188,11 @@ def with_behaviour(c: Classification, behaviour: dict) -> Classification:
             numbers["response"] = t["numbers"]  # the name earlier reports used
     summary = {m: [{"test": t["test"], "indicates": t.get("indicates"), "label": t.get("label")}
                    for t in tests if t["medium"] == m] for m in ("continuum", "grains")}
-    if behaviour.get("solve_checks") is not None:
-        numbers["solve_checks"] = behaviour["solve_checks"]
-    elif summary["continuum"]:
-        numbers["solve_checks"] = {"tests": summary["continuum"], "decides": False}
-    if behaviour.get("grains") is not None:
-        numbers["grains"] = behaviour["grains"]
-    elif summary["grains"]:
-        numbers["grains"] = {"tests": summary["grains"], "decides": False}
+    for key, medium in (("solve_checks", "continuum"), ("grains", "grains")):
+        given = behaviour.get(key)
+        if isinstance(given, dict):        # the behaviour module's own form
+            numbers[key] = given
+        elif summary[medium]:
+            numbers[key] = {"tests": summary[medium], "indicates": behaviour.get(medium),
+                            "decides": False}
     return decide(numbers)
