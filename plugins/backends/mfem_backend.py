@@ -449,7 +449,6 @@ class MFEMBackend(Backend):
         """One solve at the given order and mesh size."""
         from .mfem_fe import Discretisation
 
-        require_elliptic(problem.fabric, problem.domain, "mfem")   # the verdict's certificate
         times: dict[str, float] = {}
         cpu0 = time.process_time()
         t0 = time.perf_counter()
@@ -457,6 +456,8 @@ class MFEMBackend(Backend):
             times["mesh_seconds"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             disc = Discretisation(mesher, params.order, curved=params.curved)
+            # the verdict's certificate (at the nodes for a domain only gmsh knows)
+            require_elliptic(problem.fabric, problem.domain, "mfem", disc.coords)
             times["space_seconds"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             M, A, L, fvec, bvec, min_eig = assemble(disc, problem, params.chunk)

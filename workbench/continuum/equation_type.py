@@ -12,7 +12,8 @@ therefore
    isotropically is found too) locally from the smallest samples, with scipy's L-BFGS-B (all
    starts in one vectorised call, the gradient from ∂F when the field has it) inside Ω and
    along each boundary piece,
-3. measures the area of a non-definite region on sub-cells of the cells around it.
+3. measures the area of a non-definite region on sub-cells of the cells around it
+   (nondefinite_area.py).
 
 A point is degenerate where |ρ| ≤ tolerance or F itself vanishes (|λ| ≤ tolerance·S), and
 negative where ρ < -tolerance. The same certificate decides the verdict and whether a
@@ -27,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from workbench.continuum.fabric import FabricField, FabricSample, eigenvalues
+from workbench.continuum.nondefinite_area import measure_region
 from workbench.errors import FabricError
 from workbench.geometry.domain import Domain
 
@@ -41,12 +43,6 @@ NEAR_DEGENERATE = 1e-3
 #: local minimisations started per objective inside Ω, and along the boundary
 STARTS = 8
 BOUNDARY_STARTS = 6
-#: sub-samples per side of each grid cell around a non-definite region (area measure); a
-#: region resolved by fewer than RESOLVED of them is measured again one level finer, at
-#: most REFINE_DEPTH times
-SUBCELLS = 16
-RESOLVED = 256
-REFINE_DEPTH = 2
 #: boundary samples per piece when the caller gives none
 BOUNDARY_SAMPLES = 257
 
@@ -289,66 +285,6 @@ def _local_minima(fld: _Field, domain: Domain, pts: np.ndarray, shape, inside, r
     return np.concatenate(found)
 
 
-def _measure(fabric, domain, origin, centres, dx, dy, floor, tol, depth=0):
-    """Negative and degenerate area within the cells (centres, dx × dy), from SUBCELLS²
-    sub-samples each; where fewer than RESOLVED sub-samples are non-definite, the sub-cells
-    at and around them are measured again one level finer (up to REFINE_DEPTH levels).
-    Returns the two areas, the non-definite points, the samples taken and the finest
-    sub-cell area."""
-    s = (np.arange(SUBCELLS) + 0.5) / SUBCELLS - 0.5
-    su, sv = np.meshgrid(s * dx, s * dy, indexing="ij")
-    sub = (centres[:, None, :] + np.stack([su.ravel(), sv.ravel()], 1)[None]).reshape(-1, 2)
-    inside = domain.contains(sub) if len(sub) else np.zeros(0, bool)
-    code = np.zeros(len(sub), int)
-    if inside.any():
-        with np.errstate(all="ignore"):
-            code[inside] = _codes(point_ratio(fabric.evaluate(sub[inside]).F, floor)[0], tol)
-    sdx, sdy = dx / SUBCELLS, dy / SUBCELLS
-    bad = code != 0
-    neg, deg = (code == 2).sum() * sdx * sdy, (code == 1).sum() * sdx * sdy
-    if depth < REFINE_DEPTH and 0 < bad.sum() < RESOLVED:
-        # sub-cells lie on the lattice origin + (m + 1/2)(sdx, sdy): take the 3×3 around each
-        # non-definite one; their coarse count is replaced by the finer measure
-        m = np.floor((sub[bad] - origin) / (sdx, sdy)).astype(np.int64)
-        m = np.unique((m[:, None, :] + np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1]),
-                                                -1).reshape(1, 9, 2)).reshape(-1, 2), axis=0)
-        fine = origin + (m + 0.5) * (sdx, sdy)
-        n2, d2, pts, count, area = _measure(fabric, domain, origin, fine, sdx, sdy, floor, tol,
-                                            depth + 1)
-        return n2, d2, pts, len(sub) + count, area
-    return float(neg), float(deg), sub[bad], len(sub), float(sdx * sdy)
-
-
-def _region(fabric, domain, xs, ys, inside_full, code_full, seeds, floor, tol):
-    """Area fractions (negative, degenerate) of the non-definite set, the non-definite
-    sub-sample points, their count and the area one sub-sample stands for. Cells whose 3×3
-    neighbourhood is non-definite at every sample count whole; the other cells at and around
-    non-definite samples and minima (``seeds``) are measured on sub-samples (_measure)."""
-    nx, ny = len(xs), len(ys)
-    dx, dy = xs[1] - xs[0], ys[1] - ys[0]
-    code = code_full.reshape(nx, ny)
-    bad = code != 0
-    mark = bad.copy()
-    for p in seeds:
-        i, j = int(round((p[0] - xs[0]) / dx)), int(round((p[1] - ys[0]) / dy))
-        mark[min(max(i, 0), nx - 1), min(max(j, 0), ny - 1)] = True
-    near = np.zeros_like(mark)
-    whole = bad.copy()
-    Pm, Pc = np.pad(mark, 1), np.pad(code, 1)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            near |= Pm[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
-            whole &= Pc[1 + di:1 + di + nx, 1 + dj:1 + dj + ny] == code
-    I, J = np.nonzero(near & ~whole)
-    origin = np.array([xs[0] - 0.5 * dx, ys[0] - 0.5 * dy])
-    neg, deg, pts, count, area = _measure(fabric, domain, origin,
-                                          np.stack([xs[I], ys[J]], 1), dx, dy, floor, tol)
-    total = inside_full.sum() * dx * dy
-    neg += (whole & (code == 2)).sum() * dx * dy
-    deg += (whole & (code == 1)).sum() * dx * dy
-    return float(neg / total), float(deg / total), pts, count, area
-
-
 #: certificates per fabric object, by (domain, tolerance, samples), so a backend asked to
 #: solve the fabric the verdict certified uses the verdict's own certificate
 _MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -427,8 +363,12 @@ def certify(fabric: FabricField, domain: Domain, *, tolerance: float = DEFINITE_
     if kind != "elliptic":
         full_code = np.zeros(inside_full.size, int)
         full_code[inside_full] = grid_code
-        neg_frac, deg_frac, spts, nsub, sub_area = _region(
-            fabric, domain, xs, ys, inside_full, full_code, P[codes != 0], floor, tolerance)
+        def classify(points):
+            with np.errstate(all="ignore"):
+                return _codes(point_ratio(fabric.evaluate(points).F, floor)[0], tolerance)
+
+        neg_frac, deg_frac, spts, nsub, sub_area = measure_region(
+            domain, xs, ys, inside_full, full_code, P[codes != 0], classify)
         bad = np.concatenate([P[codes != 0], spts])
         area_total = float(inside_full.sum() * (xs[1] - xs[0]) * (ys[1] - ys[0]))
         step = max(1, int(np.ceil(len(bad) / 50)))
@@ -464,15 +404,48 @@ def remember(fabric: FabricField, domain: Domain, cert: TypeCertificate | dict) 
         pass
 
 
-def require_elliptic(fabric: FabricField, domain: Domain, who: str) -> TypeCertificate:
+def certify_points(fabric: FabricField, points: np.ndarray,
+                   tolerance: float = DEFINITE_TOLERANCE) -> TypeCertificate:
+    """The type from F at given points only (no search, no area): for a domain whose
+    boundary only a mesher knows, at the mesh's nodes."""
+    with np.errstate(all="ignore"):
+        F = fabric.evaluate(points).F
+    lmin, lmax = eigenvalues(F)
+    S = float(np.max(np.maximum(np.abs(lmin), np.abs(lmax)), initial=0.0))
+    ratio, lam = point_ratio(F, tolerance * S)
+    codes = _codes(ratio, tolerance)
+    kind = "mixed" if (codes == 2).any() else "degenerate" if (codes == 1).any() else "elliptic"
+    k = int(np.argmin(ratio))
+    where = None
+    if kind != "elliptic":
+        bad = points[codes != 0]
+        where = {"kind": "negative eigenvalue" if kind == "mixed" else "zero eigenvalue",
+                 "bbox": [*map(float, bad.min(0)), *map(float, bad.max(0))],
+                 "points": bad[::max(1, len(bad) // 50)].tolist()}
+    return TypeCertificate(kind, tolerance, float(ratio[k]),
+                           (float(points[k, 0]), float(points[k, 1])), float(lam.min()),
+                           float(lmax.max()), float(np.mean(codes == 2)),
+                           float(np.mean(codes == 1)), where, None,
+                           {"local_minimisation": "none: the domain's boundary is known only "
+                            "to the mesher; F checked at its nodes", "points": len(points)})
+
+
+def require_elliptic(fabric: FabricField, domain: Domain, who: str,
+                     points: np.ndarray | None = None) -> TypeCertificate:
     """The certificate a solve needs (the verdict's own when it certified this fabric on
-    this domain, else a new one at the default tolerance); FabricError with the verdict's
-    reason when the type is not elliptic."""
+    this domain, else a new one at the default tolerance; at ``points``, the mesh's nodes,
+    when the domain has no boundary pieces); FabricError with the verdict's reason when the
+    type is not elliptic."""
     try:
         cert = _MEMO.get(fabric, {}).get(_domain_key(domain))
     except TypeError:   # a fabric that cannot be weakly referenced
         cert = None
-    if cert is None:
+    if cert is None and not domain.pieces:
+        if points is None:
+            raise FabricError(f"{who}: the domain has no boundary pieces: the fabric's type "
+                              "can be certified only at the mesh's nodes")
+        cert = certify_points(fabric, points)
+    elif cert is None:
         cert, _ = certify(fabric, domain)
     if not cert.accepts:
         raise FabricError(f"{who}: refused: {cert.reason()} (docs/theory.md §6)")
