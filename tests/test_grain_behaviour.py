@@ -42,13 +42,13 @@ def test_behaviour_runs_on_both_media():
     assert sv["numbers"]["ratio_to_exact"] == pytest.approx(1.0, abs=0.15)
     # the grains' behaviour is the packing's answer, beside the type that is the verdict
     c = res.classification.numbers
-    assert c["basis"] != "behaviour"
+    assert c["basis"] == "type"
+    assert res.classification.verdict == c["type"] == "elliptic"
     grains = c["grains"]
-    print(grains)
     assert grains["transmission"] in ("elastic-like", "ray-like", "no decay")
     assert grains["equation_type"] == c["type"]
     assert set(grains) >= {"point_load", "saint_venant", "obeys_continuum", "statement"}
-    if grains["transmission"] != "elastic-like" and c["type"] == "elliptic":
+    if grains["transmission"] != "elastic-like":
         assert grains["obeys_continuum"] is False
         assert "does not obey the continuum theory" in grains["statement"]
     assert set(c["solve_checks"]) >= {"point_load", "saint_venant", "resolved"}

@@ -329,8 +329,8 @@ def test_case_page_in_chromium(rendered, browser, case):
 
     label, reasons, _ = verdict_of(report)      # the report's verdict, read as the page does
     verdict = browser.find_element("id", "verdict").text
-    assert label in ("elliptic", "hyperbolic")
-    assert verdict == f"verdict: {label}"
+    assert report["verdict"] == report["classification"]["type"]
+    assert verdict == f"verdict: {report['verdict']}"
     basis = browser.find_element("id", "basis").text
     assert reasons and reasons[0] in basis
     # the verdict and its reasons come before the numbers, which come before the figures

@@ -9,7 +9,7 @@ h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccc; padding-bottom:
 h3 { margin: 0.8em 0 0.3em 0; font-size: 1.02em; }
 .verdict { font-size: 1.3em; padding: 0.6em 1em; border-radius: 6px; background: #eef3f8;
            border-left: 6px solid #2166ac; }
-.verdict.hyperbolic { background: #fbeee6; border-left-color: #b2182b; }
+.verdict.mixed, .verdict.degenerate { background: #fbeee6; border-left-color: #b2182b; }
 .failed { background: #fde8e8; border-left: 6px solid #c00; padding: 0.6em 1em; }
 .wide { max-width: 100%; overflow-x: auto; }
 table { border-collapse: collapse; margin: 0.3em 0 0.8em 0; font-size: 0.9em; }
