@@ -14,10 +14,11 @@ import numpy as np
 from pydantic import Field
 
 from workbench import Backend, Params, QuadratureSample, SampleMesh, Solution, hookimpl
+from workbench.continuum.equation_type import require_elliptic
 from workbench.continuum.fabric import eigenvalues
 from workbench.continuum.problem import Problem
 from workbench.continuum.stress import stress_from_hessian
-from workbench.errors import FabricError, SolverError
+from workbench.errors import SolverError
 from workbench.services.factors import splu
 
 # one-sided 4th-order first derivative weights on 5 points
@@ -89,19 +90,43 @@ class FDSolution(Solution):
         self._interp = None
 
     def _interpolators(self):
+        """Interpolating bicubic splines (a direct solve, no iteration): ψ and the nodal σ
+        the solve reported are reproduced at the nodes to rounding, and a smooth field is
+        sampled between them with an O(h⁴) interpolation error, below the O(h²) of the
+        solve."""
         if self._interp is None:
-            axes = (self.grid.xs, self.grid.ys)
-            from scipy.interpolate import RegularGridInterpolator
+            from scipy.interpolate import RectBivariateSpline
 
-            self._interp = (RegularGridInterpolator(axes, self._psi, method="cubic"),
-                            RegularGridInterpolator(axes, self._stress, method="cubic"))
+            xs, ys = self.grid.xs, self.grid.ys
+            kx, ky = min(3, len(xs) - 1), min(3, len(ys) - 1)
+
+            def spline(values):
+                return RectBivariateSpline(xs, ys, values, kx=kx, ky=ky, s=0)
+
+            self._interp = (spline(self._psi),
+                            [spline(self._stress[..., c]) for c in range(3)])
         return self._interp
 
+    def _inside(self, points) -> np.ndarray:
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        g = self.grid
+        slack = 1e-9 * max(g.xs[-1] - g.xs[0], g.ys[-1] - g.ys[0])
+        outside = ((pts[:, 0] < g.xs[0] - slack) | (pts[:, 0] > g.xs[-1] + slack)
+                   | (pts[:, 1] < g.ys[0] - slack) | (pts[:, 1] > g.ys[-1] + slack))
+        if outside.any():
+            k = int(np.argmax(outside))
+            raise ValueError(f"fd: point ({pts[k, 0]:.6g}, {pts[k, 1]:.6g}) lies outside the "
+                             f"grid [{g.xs[0]:.6g}, {g.xs[-1]:.6g}] × "
+                             f"[{g.ys[0]:.6g}, {g.ys[-1]:.6g}]")
+        return pts
+
     def psi(self, points):
-        return self._interpolators()[0](points)
+        pts = self._inside(points)
+        return self._interpolators()[0].ev(pts[:, 0], pts[:, 1])
 
     def stress(self, points):
-        return self._interpolators()[1](points)
+        pts = self._inside(points)
+        return np.column_stack([s.ev(pts[:, 0], pts[:, 1]) for s in self._interpolators()[1]])
 
     def quadrature(self):
         g = self.grid
@@ -143,12 +168,9 @@ class FiniteDifferenceBackend(Backend):
         nx, ny, E = g.nx, g.ny, g.size
         I, J = g.nodes()
         pts = g.points(I, J)
+        require_elliptic(problem.fabric, problem.domain, "fd")   # the verdict's certificate
         fab = problem.fabric.evaluate(pts)
-        lmin, lmax = eigenvalues(fab.F)
-        if np.any(lmin <= 0):
-            k = int(np.argmin(lmin))
-            raise FabricError(f"fd: the fabric is not positive definite at ({pts[k, 0]:.4g}, "
-                              f"{pts[k, 1]:.4g}) (smallest eigenvalue {lmin[k]:.4g})")
+        _, lmax = eigenvalues(fab.F)
         dxx, dyy, dxy = second_derivatives(g, I, J)
         Fxx, Fxy, Fyy = fab.F[:, 0, 0], fab.F[:, 0, 1], fab.F[:, 1, 1]
         W = sps.diags(Fxx) @ dxx + sps.diags(2 * Fxy) @ dxy + sps.diags(Fyy) @ dyy

@@ -20,6 +20,10 @@ atom pair is kept once (the first entry; newton-off runs list some twice). ``pai
 lists every pair of the neighbour list, touching or not: the network keeps only real contacts
 (:mod:`workbench.grains.contact_filter`) and reports what it dropped.
 
+A ``mol`` column names each atom's rigid body (``fix rigid ... molecule``): pairs inside one
+body are internal, not contacts, and a body is one grain (:mod:`workbench.grains.clumps`).
+The ``z`` column is checked for planarity (a 3D dump is refused, or cut to ``slab``).
+
 Wall contacts (``walls``): a ``dump custom`` of ``id`` and the per-atom array of ``fix
 wall/gran ... contacts`` (LAMMPS manual fix_wall_gran: column 1 the contact flag, 2-4 the force
 the wall exerts, 5-7 the contact point), written as ``f_ID[*]``; see :mod:`._lammps_walls`.
@@ -34,6 +38,7 @@ import numpy as np
 from pydantic import BeforeValidator
 
 from workbench import Context, PackingSource, Params, hookimpl
+from workbench.grains.clumps import merge_clumps
 from workbench.grains.packing import Packing
 
 from ._lammps_dump import (
@@ -46,6 +51,7 @@ from ._lammps_dump import (
     scan_dump,
 )
 from ._lammps_walls import read_walls
+from ._planar import SlabParams, planar
 from ._text import fail, first_of_pairs, head_lines, integer_column, map_ids, read_lines
 
 
@@ -74,7 +80,7 @@ class LocalColumns(Params):
     ny: str | None = None
 
 
-class DumpParams(Params):
+class DumpParams(SlabParams):
     """What every LAMMPS-style dump source takes: the atom dump, its frames and radii."""
 
     atoms: str
@@ -240,14 +246,29 @@ def load_dump_series(name: str, params, context: Context, pairs_of, walls_of) ->
     out = []
     for a in atoms:
         pairs = pairs_of(local, a) if local is not None else None
+        if walls is not None and params.slab is None:   # a 3D file: say so before its walls
+            planar(assemble(a, pairs, None, apath, name, params.mu), a["z"], params)
         wall = walls_of(walls, a) if walls is not None else None
         p = assemble(a, pairs, wall, apath, name, params.mu)
         if local is not None:
             p.provenance["contacts_file"] = str(local[0])
         if walls is not None:
             p.provenance["walls_file"] = str(walls[0])
-        out.append(p)
+        if a["mol"] is not None:
+            p.provenance["mol"] = a["mol"]
+        p = planar(p, a["z"], params)
+        if a["mol"] is not None:
+            out.append(merge_clumps(p, bodies(p.provenance.pop("mol"))))
+        else:
+            out.append(p)
     return time_series(out, apath)
+
+
+def bodies(mol: np.ndarray) -> np.ndarray:
+    """Rigid-body id of each atom from LAMMPS' ``mol`` column: molecule ID 0 means no
+    molecule (LAMMPS manual, read_data), so each such atom is a body of its own."""
+    free = mol <= 0
+    return np.where(free, -1 - np.arange(len(mol)), mol)
 
 
 def is_dump(path: Path) -> bool:

@@ -37,6 +37,8 @@ def _cmd_run(args) -> int:
     from workbench.run.runner import run_case
 
     case = load_case(args.case)
+    if args.formats:
+        case = with_formats(case, args.formats)
     with stage_status(None if not args.quiet else False) as on_stage:
         result = run_case(case, out=args.out, on_stage=on_stage, cache=not args.no_cache)
     outdir = case.output_dir(args.out).resolve()
@@ -65,6 +67,21 @@ def _cmd_run(args) -> int:
         _report_error(result.error, args.debug)
         return result.error.exit_code
     return 0
+
+
+def with_formats(case, formats: str):
+    """The case with ``--formats`` (comma-separated) in place of its [output] formats; the
+    option tables of formats no longer written are dropped, the others kept."""
+    import copy
+
+    wanted = [f.strip() for f in formats.split(",") if f.strip()]
+    raw = copy.deepcopy(case.raw)
+    out = raw.setdefault("output", {})
+    for name in list(out):
+        if isinstance(out[name], dict) and name not in wanted:
+            del out[name]
+    out["formats"] = wanted
+    return load_case(raw, file=case.file, base_dir=case.base_dir, registry=case.registry)
 
 
 def _cmd_check(args) -> int:
@@ -107,12 +124,13 @@ def _cmd_report(args) -> int:
               f"({'; '.join(h for _, h in missing)})", file=sys.stderr)
         return 2
     index = reporter.index_folder(args.folder)
-    print(f"wrote {index}")
+    _say(args, f"wrote {index}")
     return 0
 
 
 EXAMPLES = {
-    "run": "example:\n  stressgeo run cases/demo.toml --out out/demo",
+    "run": "examples:\n  stressgeo run cases/demo.toml --out out/demo\n"
+           "  stressgeo run cases/verdict-stripes.toml --formats json,png,html",
     "check": "example:\n  stressgeo check cases/aniso-mms.toml",
     "report": "example:\n  stressgeo report out",
     "plugins": "example:\n  stressgeo plugins --json > plugins.json",
@@ -121,11 +139,14 @@ BUILTIN = (*EXAMPLES, "--version")   # these never need the plugins' commands
 
 
 def _common(p: argparse.ArgumentParser) -> None:
+    """--debug, --quiet and --verbose, accepted before the command and after it alike (not
+    set: absent, so that one given before the command is not reset by the command's)."""
     p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                    help="show the traceback of an error")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    g.add_argument("-v", "--verbose", action="store_true",
+    g.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="print nothing but errors")
+    g.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                    help="also print each stage's seconds")
 
 
@@ -158,14 +179,16 @@ def build_parser(commands: list | None = None) -> argparse.ArgumentParser:
         epilog="examples:\n" + "\n".join(examples),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"stressgeo {__version__}")
-    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                   help="show the traceback of an error")
+    _common(p)
     sub = p.add_subparsers(dest="command", required=True)
     r = _sub(sub, "run", "run a case file and write its report")
     r.add_argument("case", help="the case file (TOML)")
     r.add_argument("--out", help="output folder (default: [output] dir of the case)")
     r.add_argument("--no-cache", action="store_true",
                    help="recompute every stage: neither read nor write the stage cache")
+    r.add_argument("--formats", metavar="LIST",
+                   help="comma-separated output formats in place of the case's [output] "
+                        "formats, e.g. json,png,html")
     r.set_defaults(func=_cmd_run)
     c = _sub(sub, "check", "validate a case file without running it")
     c.add_argument("case", help="the case file (TOML)")
@@ -223,7 +246,11 @@ def main(argv: list[str] | None = None) -> int:
               "pip install -e .)", file=sys.stderr)
         return 2
     args = build_parser(commands).parse_args(argv)
-    args.debug = getattr(args, "debug", False)
+    for flag in ("debug", "quiet", "verbose"):
+        setattr(args, flag, getattr(args, flag, False))
+    if args.quiet and args.verbose:
+        print("error: --quiet and --verbose exclude each other", file=sys.stderr)
+        return 2
     try:
         return _quiet_numpy(args)
     except StressgeoError as exc:

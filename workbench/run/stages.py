@@ -17,7 +17,6 @@ from workbench.plugin.capabilities import AveragingEstimator, GrainFabric
 if TYPE_CHECKING:
     from workbench.case.loader import Case
     from workbench.case.loads import CaseLoads
-    from workbench.continuum.boundary_data import BoundaryData
     from workbench.continuum.fabric import FabricField
     from workbench.continuum.problem import Problem
     from workbench.continuum.solution import Solution
@@ -99,24 +98,25 @@ def packing_domain(case: Case, packing: Packing, network: ContactNetwork,
 
 
 def classify_fabric(case: Case, fabric: FabricField, domain: Domain,
-                    sample=None) -> Classification:
-    """The verdict from the fabric alone (docs/theory.md §6)."""
+                    sample=None, boundary=None, boundary_sample=None) -> Classification:
+    """The verdict from the fabric alone: its certified type (docs/theory.md §6)."""
     from workbench.continuum.verdict import classify
 
     v = case.model.verdict
     return classify(fabric, domain, area_threshold=v.area_threshold,
                     coarse_graining_scale=v.coarse_graining_scale, samples=v.grid_points,
-                    tolerance=v.definite_tolerance, maps=v.maps, sample=sample)
+                    tolerance=v.definite_tolerance, maps=v.maps, sample=sample,
+                    boundary=boundary, boundary_sample=boundary_sample)
 
 
 def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classification:
     """The verdict, after checking that the fabric is finite on the verdict's grid and the
     domain's boundary points (never a verdict on NaN); the fabric is evaluated once for
-    both."""
+    both, and the type certificate searches from both."""
     import numpy as np
 
     from workbench.case import values
-    from workbench.continuum.verdict import boundary_definiteness, sample_points
+    from workbench.continuum.verdict import sample_points
     from workbench.run.contract import calling, check_fabric_sample
 
     grid, _ = sample_points(domain, case.model.verdict.grid_points)
@@ -126,12 +126,8 @@ def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classifi
     sample = calling(name, lambda: values.sample_fabric(fabric, points))
     check_fabric_sample(sample, len(points), name)
     values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
-    out = classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))))
-    edge = boundary_definiteness(sample.F[len(grid):], boundary,
-                                 case.model.verdict.definite_tolerance)
-    if edge is not None:   # the backends evaluate F on the boundary too: they would refuse
-        out.numbers["principal_symbol"]["boundary"] = edge
-    return out
+    return classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))), boundary,
+                           sample.take(slice(len(grid), None)))
 
 
 def fabric_report(case: Case, fabric: FabricField, domain: Domain,
@@ -150,35 +146,49 @@ def fabric_report(case: Case, fabric: FabricField, domain: Domain,
     return out
 
 
+def _floquet_frame(case: Case, domain: Domain) -> tuple[tuple, tuple]:
+    """Where the period starts (the bounding box's corner) and the range across the axis."""
+    x0, y0, x1, y1 = domain.bbox
+    return (x0, y0), ((y0, y1) if case.model.verdict.floquet.axis == "x" else (x0, x1))
+
+
+def check_floquet_fabric(case: Case, fabric: FabricField, domain: Domain) -> None:
+    """[verdict.floquet] asks for a fabric periodic along its axis and constant across it:
+    refused before the run when it is not (a coarse sample; the stage samples finely)."""
+    from workbench.continuum.floquet import periodic_profile
+
+    spec = case.model.verdict.floquet
+    origin, across = _floquet_frame(case, domain)
+    try:
+        periodic_profile(fabric, spec.period, spec.axis, origin, across, samples=64)
+    except FabricError as exc:
+        raise CaseError(str(exc), file=case.file, key="verdict.floquet") from None
+
+
+def floquet(case: Case, fabric: FabricField, domain: Domain) -> dict:
+    """The Floquet–Bloch spectrum of a fabric periodic along one axis ([verdict.floquet],
+    docs/theory.md §6): evidence for the reader; it does not set the verdict."""
+    from workbench.continuum.floquet import analyse_fabric
+
+    spec = case.model.verdict.floquet
+    origin, across = _floquet_frame(case, domain)
+    try:
+        return analyse_fabric(fabric, spec.period, spec.modes, spec.axis, tuple(spec.bloch),
+                              spec.oscillatory_tolerance, origin, across)
+    except FabricError as exc:
+        raise CaseError(str(exc), file=case.file, key="verdict.floquet") from None
+
+
 def refuse_ill_posed(case: Case, classification: Classification) -> None:
-    """No solve where F is not definite: the clamped problem is ill-posed (§6)."""
+    """No solve where F is not definite: the clamped problem is ill-posed (§6). The reason is
+    the verdict's own (the type certificate's), word for word."""
     from workbench.continuum.verdict import definite_everywhere
 
     if definite_everywhere(classification):
         return
-    ps = classification.numbers["principal_symbol"]
-    if ps["type"] == "elliptic":   # definite inside, not on the boundary
-        b = ps["boundary"]
-        raise FabricError(
-            f"{case.file}: [solver] refused: the fabric is definite inside the domain but not "
-            f"on its boundary (type {b['type']} at (x, y) = ({b['point'][0]:.6g}, "
-            f"{b['point'][1]:.6g}), λmin/λmax {b['min_eigenvalue_ratio']:.3g}), so the "
-            "boundary-value problem is ill-posed there (docs/theory.md §6); a run reports the "
-            "verdict")
     raise FabricError(
-        f"{case.file}: [solver] refused: the type is {ps['type']}, the fabric is not positive "
-        f"definite everywhere (negative eigenvalue on {ps['negative_area_fraction']:.1%}, "
-        f"|λmin/λmax| ≤ {ps['tolerance']:.0e} on {ps['degenerate_area_fraction']:.1%} of the "
-        f"domain, min eigenvalue {ps['min_eigenvalue']:.4g}), so the boundary-value problem "
-        "is ill-posed there (docs/theory.md §6); a run reports the verdict")
-
-
-def build_problem(loads: CaseLoads, domain: Domain, fabric: FabricField,
-                  boundary: BoundaryData) -> Problem:
-    """Domain, fabric, boundary data, right-hand side and (when known) the exact solution."""
-    from workbench.continuum.problem import Problem
-
-    return Problem(domain, fabric, boundary, *problem_parts(loads, domain, fabric))
+        f"{case.file}: [solver] refused: {classification.numbers['reasons'][0]} "
+        "(docs/theory.md §6); a run reports the verdict")
 
 
 def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tuple:
@@ -208,6 +218,66 @@ def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
             raise CaseError(exc.detail, file=case.file, key=exc.key) from None
     check_solution(solution, name)
     return solution
+
+
+def behaviour_media(case: Case, registry: Registry, domain, fabric: FabricField,
+                    network=None, packing=None):
+    """The continuum solve and the grains' force solve, as the callbacks the behaviour
+    tests take (continuum/behaviour.py): each solves the tests' own loads."""
+    from workbench.continuum.behaviour import Media
+    from workbench.continuum.holes import solve_with_holes
+    from workbench.continuum.problem import Problem
+    from workbench.services.sizes import mesh_time_limit
+
+    media = Media()
+    if case.model.solver is not None:
+        def solve_stress(boundary, params=None):
+            backend = registry.get("backend", case.model.solver.backend)()
+            with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
+                return solve_with_holes(backend, Problem(domain, fabric, boundary),
+                                        params or case.params["solver"])
+
+        media.solve, media.params = solve_stress, case.params["solver"]
+    if case.model.packing is not None:
+        media.grains = lambda tractions: grain_stress(case, fabric, network, packing, domain,
+                                                      tractions)
+        media.kernel_width = float(fabric.kernel.width) \
+            if isinstance(fabric, GrainFabric) else None
+    return media
+
+
+def _xx_yy_xy(stress_2x2):
+    import numpy as np
+
+    def at(points):
+        S = stress_2x2(points)
+        return np.column_stack([S[:, 0, 0], S[:, 1, 1], S[:, 0, 1]])
+    return at
+
+
+def grain_stress(case: Case, fabric: FabricField, network, packing, domain, tractions: dict):
+    """The force solve (§9) under these tractions: σ of the coarse-grained forces, [xx, yy,
+    xy], and a summary of the solve."""
+    from workbench.grains import forces as dm
+    from workbench.grains.cg_stress import CGStress
+
+    if not isinstance(fabric, GrainFabric):
+        raise FabricError("behaviour on the grains needs a grain-scale fabric estimator "
+                          "(loop or contact): its kernel coarse-grains the grain forces")
+    spec = case.model.discrete
+    sol = dm.solve_forces(network, domain=domain, mu=packing.mu, tractions=tractions,
+                          boundary=spec.boundary if spec else "window",
+                          window=spec.load_window if spec else 6)
+    summary = {"method": sol.method, "residual": float(sol.residual),
+               "isostatic": bool(sol.isostatic), "kernel_width": float(fabric.kernel.width)}
+    return _xx_yy_xy(CGStress(sol, fabric.kernel).evaluate), {"force_solve": summary}
+
+
+def coarse_grained_stress(forces, fabric):
+    """The coarse-grained stress of a force solution, [xx, yy, xy] at points."""
+    from workbench.grains.cg_stress import CGStress
+
+    return _xx_yy_xy(CGStress(forces, fabric.kernel).evaluate)
 
 
 def coulomb(fabric: FabricField, packing: Packing, solution: Solution) -> dict | None:
