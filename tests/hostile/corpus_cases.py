@@ -195,7 +195,7 @@ FORMULAS = [
     ('"x\\u0000"', "[fabric] Fxx"), ('"1_000"', None), ('"0x10"', None),   # Python's numbers
     ('"1j"', "[fabric] Fxx"), ('"x; import os"', "[fabric] Fxx"),
     ('"x if True else y"', "[fabric] Fxx"), ('"x == y"', "[fabric] Fxx"),
-    ('"-1.0"', "not positive definite"),
+    ('"-1.0"', "[solver] refused: type mixed"),
     ('"2 + 1e-3/(x - sqrt(2)/2)"', "divides by x - sqrt(2)/2, which changes sign inside"),
     ('"2 + 1e-6/(x**2 + y**2 - 0.5)"', "which changes sign inside the domain"),
     ('"2 + 1/(x + 3)"', None), ('"2 + x/(1 + y**2)"', None),
