@@ -4,8 +4,9 @@ A plugin is code the run did not write: a packing source, a fabric estimator or 
 return arrays of the wrong shape, NaN, an asymmetric fabric, or call ``sys.exit``. Each is a
 failure of that plugin (exit status 1, :class:`PluginError`) whose message names the
 component, never a result passed on (a NaN residual reported as a solve). Definiteness of the
-fabric is the verdict's to judge (an indefinite fabric is a hyperbolic verdict, not a broken
-plugin), so it is not checked here.
+fabric is the verdict's to judge (an indefinite fabric is a verdict, not a broken plugin),
+except for a grain fabric, a sum of t⊗t that cannot have a negative eigenvalue: there the
+type function of the verdict (equation_type.point_ratio) checks it.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def _shape(value, shape: tuple, what: str, component: str, finite: bool = True) 
     return arr
 
 
-def check_fabric_sample(sample, n: int, component: str) -> None:
+def check_fabric_sample(sample, n: int, component: str, semidefinite: bool = False) -> None:
     """F (n, 2, 2) and symmetric, ∇·F (n, 2), ΔF (n, 2, 2). Their finiteness is the
     verdict's check (values.check_fabric, after this one): a formula's NaN is the case's."""
     from workbench.continuum.fabric import FabricSample
@@ -71,6 +72,15 @@ def check_fabric_sample(sample, n: int, component: str) -> None:
         raise PluginError(f"{component} returned an asymmetric fabric: F_xy = "
                           f"{F[k, 0, 1]:.6g} but F_yx = {F[k, 1, 0]:.6g} at sample point {k} "
                           "(a fabric tensor is symmetric)")
+    if semidefinite and np.isfinite(F).all():   # Σ t⊗t / N: never a negative eigenvalue
+        from workbench.continuum.equation_type import point_ratio
+
+        ratio, _ = point_ratio(F, SYMMETRY_TOLERANCE * scale)
+        if ratio.min() < -SYMMETRY_TOLERANCE:
+            k = int(np.argmin(ratio))
+            raise PluginError(f"{component} measures a grain fabric (a sum of t⊗t, positive "
+                              f"semidefinite by construction) but returned F with "
+                              f"λmin/λmax = {ratio[k]:.3g} at sample point {k}")
 
 
 def check_packing(packing, component: str) -> None:

@@ -124,7 +124,7 @@ def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classifi
     points = np.concatenate([grid, boundary])
     name = component("fabric", case.model.fabric.estimator)
     sample = calling(name, lambda: values.sample_fabric(fabric, points))
-    check_fabric_sample(sample, len(points), name)
+    check_fabric_sample(sample, len(points), name, semidefinite=isinstance(fabric, GrainFabric))
     values.check_fabric(fabric, points, case.file, case.params.get("fabric"), sample)
     return classify_fabric(case, fabric, domain, sample.take(slice(0, len(grid))), boundary,
                            sample.take(slice(len(grid), None)))
