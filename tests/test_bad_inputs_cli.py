@@ -90,8 +90,10 @@ def test_special_case_files(tmp_path):
 # -- expressions ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("fxx, fragments", [
-    ('"' + "+".join(["x"] * 1500) + '"', ["[fabric] Fxx", "longer than 2000 characters",
-                                        "(2999 characters)"]),
+    ('"' + "+".join(["x"] * 16001) + '"', ["[fabric] Fxx", "longer than MAX_LENGTH = 32,000 "
+                                         "characters", "(32001 characters)"]),
+    ('"' + "+".join("(" + "+".join(["x*y"] * 1000) + ")" for _ in range(6)) + '"',
+     ["[fabric] Fxx", "more than MAX_NODES = 40,000 syntax-tree nodes"]),
     ('"' + "sin(" * 12 + "x" + ")" * 12 + '"', ["[fabric] Fxx", "more than 8 nested function"]),
     ('"9**9**9**9"', ["[fabric] Fxx", "'9 ** 9 ** 9' is too large", "10^3.7e+08"]),
     ('"x**(10**10)"', ["[fabric] Fxx", "exponent 1e+10", "at most 1000"]),
@@ -176,7 +178,8 @@ GEO_CLOSED = ("Point(1) = {0,0,0};\nPoint(2) = {1,0,0};\nPoint(3) = {1,1,0};\n"
 
 
 @pytest.mark.parametrize("name, content, fragments", [
-    ("bad.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2;\n", ["gmsh rejects the script", "line 2"]),
+    ("bad.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2;\n", ["bad.geo', line 2", "not closed"]),
+    ("bad2.geo", "Point(1) = {0,0,0};\nLine(1) = {1,2,};\n", ["gmsh rejects the script"]),
     ("open.geo", GEO_CLOSED.replace("Line(3) = {3,1};\n", ""),
      ["the boundary is not a set of closed curves", "ends a boundary curve"]),
     ("empty.geo", "// nothing\n", ["defines no curves"]),

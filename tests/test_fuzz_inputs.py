@@ -364,3 +364,4 @@ def test_the_bases_are_valid():
         for text in BASE_CASES:
             p.write_text(text)
             assert check_and_run(p) == (0, 0)
+

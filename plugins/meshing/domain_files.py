@@ -37,8 +37,22 @@ def _mesh_edges(mesh) -> tuple[np.ndarray, list]:
 
 
 def _domain_of_mesh(mesh, path: Path) -> Domain:
-    names = {int(v[0]): k for k, v in (mesh.field_data or {}).items() if int(v[1]) == 1}
+    pts = np.asarray(mesh.points)
+    if pts.ndim != 2 or pts.shape[1] < 2 or not len(pts) or \
+            not np.issubdtype(pts.dtype, np.number) or not np.isfinite(pts).all():
+        raise CaseError(f"the mesh in {str(path)!r} has no usable points (expected finite "
+                        f"coordinates, got an array of shape {pts.shape})", key="domain.file")
+    try:
+        names = {int(v[0]): k for k, v in (mesh.field_data or {}).items() if int(v[1]) == 1}
+    except (TypeError, ValueError, IndexError):
+        names = {}   # unreadable group names: the boundary is one part
     edges, tags = _mesh_edges(mesh)
+    edges = np.asarray(edges)
+    if edges.size and (edges.ndim != 2 or edges.shape[1] != 2
+                       or not np.issubdtype(edges.dtype, np.integer)
+                       or edges.min() < 0 or edges.max() >= len(pts)):
+        raise CaseError(f"the mesh in {str(path)!r} has boundary edges that name points it "
+                        f"does not have ({len(pts)} points)", key="domain.file")
     return domain_from_edges(mesh.points, edges, tags, names, str(path))
 
 
@@ -59,9 +73,13 @@ class GmshScriptReader(DomainReader):
     requires = {"gmsh": "pip install 'stressgeo[mfem]'"}
 
     def read(self, path: Path) -> Domain:
-        """Within the run's meshing time limit: a script can loop, or ask for a fine mesh."""
+        """The script checked through the allow-list first (geometry only, bounded loops:
+        :mod:`.geo_script`), then meshed within the run's meshing time limit."""
         from workbench.services.sizes import within_mesh_time_limit
 
+        from .geo_script import read_script
+
+        read_script(path)   # refused here, before gmsh sees it
         return within_mesh_time_limit(lambda: self._read(path),
                                       what=f"reading the domain script {str(path)!r}",
                                       hint="simplify the script (its loops, its mesh sizes)")
@@ -74,19 +92,27 @@ class GmshScriptReader(DomainReader):
         except ImportError:
             raise CaseError(f"reading the gmsh script {str(path)!r} needs the Python package "
                             "gmsh (pip install 'stressgeo[mfem]')", key="domain.file") from None
+        from .geo_script import checked_copy
+
         gmsh.initialize(["-noenv"])
         try:
             gmsh.option.setNumber("General.Terminal", 0)
-            try:
-                gmsh.open(str(path))
-            except Exception as exc:  # gmsh raises a bare Exception with its parser's words
-                raise CaseError(f"gmsh rejects the script {str(path)!r}: "
-                                f"{abbreviate(str(exc), 160)}", key="domain.file") from None
+            with checked_copy(path) as copy:
+                try:
+                    gmsh.open(str(copy))
+                except Exception as exc:  # gmsh raises a bare Exception with its parser's words
+                    why = str(exc).replace(f"'{copy}', ", "").replace(str(copy), str(path))
+                    raise CaseError(f"gmsh rejects the script {str(path)!r}: "
+                                    f"{abbreviate(why, 160)}", key="domain.file") from None
             if not gmsh.model.getEntities(1):
                 raise CaseError(f"the gmsh script {str(path)!r} defines no curves (a domain "
                                 "needs closed boundary curves)", key="domain.file")
             x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(-1, -1)
-            gmsh.option.setNumber("Mesh.MeshSizeMax", max(x1 - x0, y1 - y0) / 2000)
+            # the script's own sizes (a point's size of 1e-9, a size factor) are overridden
+            size = max(x1 - x0, y1 - y0) / 2000
+            gmsh.option.setNumber("Mesh.MeshSizeFactor", 1.0)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size)
             try:
                 gmsh.model.mesh.generate(1)
             except Exception as exc:

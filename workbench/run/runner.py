@@ -21,10 +21,11 @@ from workbench.case.loader import Case, load_case
 from workbench.case.loads import case_loads
 from workbench.continuum.problem import Problem
 from workbench.continuum.verdict import with_behaviour
-from workbench.errors import StressgeoError
+from workbench.errors import EXIT_COMPUTATION, StressgeoError
 from workbench.plugin.components import Context
 from workbench.plugin.registry import Registry, default_registry
 from workbench.run import stages
+from workbench.run.contract import calling
 from workbench.run.failures import failure_fields
 from workbench.run.result import RunResult
 from workbench.run.validate import validate_case
@@ -71,7 +72,7 @@ class Runner:
         return tuple(out)
 
     def cached(self, stage: str, sections: tuple[str, ...], make,
-               kinds: tuple[str, ...] = ("packing", "fabric")):
+               kinds: tuple[str, ...] = ("packing", "fabric"), kind: type | None = None):
         """A stage result from the cache (memory, then disk) when the case sections it reads,
         the files they name and the code of the components of ``kinds`` are unchanged."""
         if not self.cache:
@@ -80,7 +81,8 @@ class Runner:
         key = content_key(stage, *[raw.get(s) or {} for s in sections],
                           base_dir=self.case.base_dir, versions=self._versions(kinds))
         with reuse(self._record):
-            return reusable(stage, key, make)
+            return reusable(stage, key, make,
+                            valid=None if kind is None else lambda v: isinstance(v, kind))
 
     def _record(self, stage: str, where: str) -> None:
         """A result reused from the cache ("memory" or "disk")."""
@@ -89,9 +91,11 @@ class Runner:
             self.from_disk.append(stage)
 
     def _packing(self):
+        from workbench.grains.packing import Packing
+
         return self.cached("packing", ("packing",),
                             lambda: stages.load_packing(self.case, self.registry, self.context),
-                            ("packing",))
+                            ("packing",), kind=Packing)
 
     @contextmanager
     def _stage(self, result: RunResult, name: str):
@@ -144,6 +148,22 @@ class Runner:
             self.write_reports(result, outdir)
         return result
 
+    def failed(self, exc: BaseException, stage: str, out: str | Path | None,
+               write: bool) -> RunResult:
+        """The result of a run that failed before its stages (a plugin failing while the
+        case was validated), with its report.json when the run writes files."""
+        result = RunResult(case=self.case, domain=None)
+        result.fail(exc, stage)
+        if write:
+            outdir = self.case.output_dir(out)
+            try:
+                check_output_dir(outdir, "--out" if out is not None else "[output] dir")
+            except StressgeoError as err:
+                result.fail(err, "output")
+                return result
+            self.write_reports(result, outdir)
+        return result
+
     def _run(self, result: RunResult) -> None:
         case, m, loads, stage = self.case, self.case.model, self.loads, self._stage
         boundary = network = None
@@ -179,7 +199,8 @@ class Runner:
         with stage(result, "fabric summary"):
             report = copy.deepcopy(self.cached(
                 "fabric summary", _VERDICT_READS,
-                lambda: stages.fabric_report(case, result.fabric, result.domain, network)))
+                lambda: stages.fabric_report(case, result.fabric, result.domain, network),
+                kind=dict))
             result.fabric_summary = report.pop("fabric")
             result.extra.update(report)
         if m.verdict.floquet is not None:
@@ -259,10 +280,11 @@ class Runner:
         type certificate is the one the backends then accept or refuse the fabric by."""
         if self._verdict is None:
             from workbench.continuum.equation_type import remember
+            from workbench.continuum.verdict import Classification
 
             self._verdict = self.cached(
                 "verdict", _VERDICT_READS,
-                lambda: stages.checked_verdict(self.case, fabric, domain))
+                lambda: stages.checked_verdict(self.case, fabric, domain), kind=Classification)
             remember(fabric, domain, self._verdict.numbers["principal_symbol"])
         return self._verdict
 
@@ -294,6 +316,34 @@ class Runner:
                 for M in spec.M_sweep]
         result.extra["comparison"] = comparison
 
+    def _write_staged(self, result: RunResult, staged: StagedOutput,
+                      formats: list[str]) -> list[Path]:
+        """Each reporter's files in the staging folder (report.json always); their paths."""
+        written: list[Path] = []
+        for fmt in formats:
+            if fmt != "json" and result.domain is None:
+                continue   # the run failed before it had a domain: only report.json says why
+            reporter = self.registry.get("reporter", fmt)()
+            if self.on_stage is not None:       # the status line names the reporter
+                self.on_stage(f"report:{fmt}")
+            t0 = time.perf_counter()
+            try:
+                written += calling(stages.component("reporter", fmt), lambda r=reporter, f=fmt:
+                                   r.write(result, staged.path,
+                                           self.case.params.get(f"output.{f}")))
+            except Exception as exc:
+                result.fail(exc, f"report:{fmt}")
+            result.outputs = [staged.final(p) for p in written]
+            result.stages[f"report:{fmt}"] = round(time.perf_counter() - t0, 6)
+        if not (staged.path / "report.json").is_file():   # the json reporter itself failed
+            written.append(atomic_write_text(staged.path / "report.json", json.dumps(
+                {"stressgeo": __version__, "case": {"name": self.case.name,
+                                                    "file": self.case.file},
+                 "status": "failed", "files": ["report.json"],
+                 **failure_fields(result.error, result.failed_stage)},
+                indent=2) + "\n"))
+        return written
+
     def write_reports(self, result: RunResult, outdir: Path) -> None:
         """Write every requested report (and always report.json) into a staging folder that
         then replaces outdir as a whole, so no file of an earlier run survives beside this
@@ -308,27 +358,12 @@ class Runner:
         except StressgeoError as exc:
             result.fail(exc, "output")
             return
-        written: list[Path] = []
-        for fmt in formats:
-            if fmt != "json" and result.domain is None:
-                continue   # the run failed before it had a domain: only report.json says why
-            reporter = self.registry.get("reporter", fmt)()
-            if self.on_stage is not None:       # the status line names the reporter
-                self.on_stage(f"report:{fmt}")
-            t0 = time.perf_counter()
-            try:
-                written += reporter.write(result, staged.path,
-                                          self.case.params.get(f"output.{fmt}"))
-            except Exception as exc:
-                result.fail(exc, f"report:{fmt}")
-            result.outputs = [staged.final(p) for p in written]
-            result.stages[f"report:{fmt}"] = round(time.perf_counter() - t0, 6)
-        if not (staged.path / "report.json").is_file():   # the json reporter itself failed
-            written.append(atomic_write_text(staged.path / "report.json", json.dumps(
-                {"stressgeo": __version__, "case": {"name": self.case.name,
-                                                    "file": self.case.file},
-                 "status": "failed", **failure_fields(result.error, result.failed_stage)},
-                indent=2) + "\n"))
+        try:
+            written = self._write_staged(result, staged, formats)
+        except BaseException:   # interrupted (Ctrl-C) while writing: no staging folder left
+            staged.discard()
+            raise
+        staged.keep_only(written)   # a failed reporter's partial file is not kept
         try:
             staged.commit()
         except StressgeoError as exc:
@@ -346,5 +381,12 @@ def run_case(case: Case | str | Path | dict, out: str | Path | None = None,
     if not isinstance(case, Case):
         case = load_case(case)
     runner = Runner(case, on_stage=on_stage, cache=cache)
-    runner.validate(out=out, write=write)
+    try:
+        runner.validate(out=out, write=write)
+    except StressgeoError as exc:
+        if exc.exit_code != EXIT_COMPUTATION:
+            raise   # an input problem: refused before anything runs, nothing written
+        return runner.failed(exc, "validate", out, write)
+    except Exception as exc:   # a plugin's bug met while validating: reported like a stage's
+        return runner.failed(exc, "validate", out, write)
     return runner.run(out=out, write=write)
