@@ -208,8 +208,7 @@ def output_entries() -> list[Entry]:
 
 
 ENV_VALUES = ["inf", "1e400", "-1", "abc", "nan", "", "1e10"]
-ENV_NAMES = ["STRESSGEO_CACHE_MAX_MB", "STRESSGEO_FACTOR_CACHE_MB", "STRESSGEO_FACTOR_DISK_MB",
-             "STRESSGEO_FACTOR_DISK_SECONDS"]
+ENV_NAMES = ["STRESSGEO_CACHE_MAX_MB", "STRESSGEO_FACTOR_CACHE_MB"]
 
 
 def env_entries() -> list[Entry]:

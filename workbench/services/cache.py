@@ -90,9 +90,7 @@ def content_key(stage: str, *sections: dict, base_dir: Path, versions: tuple = (
 #: budgets read from the environment: name -> (what it counts, largest accepted value);
 #: each must be a finite number >= 0 (inf, 1e400 and 'abc' are refused, naming the variable)
 ENV_BUDGETS = {"STRESSGEO_CACHE_MAX_MB": ("megabytes", 1e9),
-               "STRESSGEO_FACTOR_CACHE_MB": ("megabytes", 1e9),
-               "STRESSGEO_FACTOR_DISK_MB": ("megabytes", 1e9),
-               "STRESSGEO_FACTOR_DISK_SECONDS": ("seconds", 1e9)}
+               "STRESSGEO_FACTOR_CACHE_MB": ("megabytes", 1e9)}
 
 
 def env_number(name: str, default: float) -> float:
