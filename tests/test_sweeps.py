@@ -362,8 +362,9 @@ def test_stripe_sweep_with_measured_behaviour(tmp_path):
 
 
 def test_skill_columns_and_spread_over_seeds(tmp_path):
-    """The baseline skills of each case's comparison, and spread.csv's mean and standard
-    deviation over the seeds, recomputed from the cases' own report files."""
+    """The baseline skills of each case's comparison with their intervals, and spread.csv's
+    mean, standard deviation and standard error over the seeds, recomputed from the cases'
+    own report files."""
     import pandas as pd
 
     sweep = {"sweep": {"fabric.M": [60.0, 120.0], "packing.seed": [1, 2],
@@ -386,6 +387,10 @@ def test_skill_columns_and_spread_over_seeds(tmp_path):
             err = rep["comparison"]["baselines"][b]["sigma_l2_rel"]
             assert getattr(row, f"skill_vs_{b}") == pytest.approx(1 - theory / err, rel=1e-9)
             assert getattr(row, f"{b}_sigma_l2_rel") == pytest.approx(err, rel=1e-12)
+            # the skill's interval, from the report's own block-bootstrap replicates
+            lo, hi = rep["comparison"]["baselines"][b]["skill"]["ci95"]["sigma_l2_rel"]
+            assert (getattr(row, f"skill_vs_{b}_lo"), getattr(row, f"skill_vs_{b}_hi")) == \
+                pytest.approx((lo, hi), rel=1e-12)
         assert row.sqrtM_over_L == pytest.approx(rep["validity"]["sqrtM_over_L"], rel=1e-12)
     spread = pd.read_csv(tmp_path / "spread.csv")
     assert list(spread["fabric.M"]) == [60.0, 120.0] and list(spread["ok"]) == [2, 2]
@@ -396,6 +401,8 @@ def test_skill_columns_and_spread_over_seeds(tmp_path):
             values = part[col].to_numpy()
             assert row[f"{col}_mean"] == pytest.approx(values.mean(), rel=1e-9)
             assert row[f"{col}_std"] == pytest.approx(values.std(ddof=1), rel=1e-9)
+            assert row[f"{col}_sem"] == pytest.approx(values.std(ddof=1) / np.sqrt(2),
+                                                      rel=1e-9)
     page = (tmp_path / "index.html").read_text()
     assert "Mean and standard deviation over packing.seed" in page
     with pytest.raises(CaseError, match=r"spread = 'seed' is not an axis"):

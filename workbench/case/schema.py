@@ -280,6 +280,11 @@ class DiscreteSpec(Section):
     M_sweep: list[float] = []
     #: comparison grid: points along the longer side
     compare_points: int = Field(default=40, ge=8, le=400)
+    #: block-bootstrap intervals of the comparison (docs/comparison.md): block side in
+    #: kernel widths, replicates and the generator's seed
+    bootstrap_block: float = Field(default=4.0, gt=0.5, le=50.0)
+    bootstrap_replicates: int = Field(default=1000, ge=100, le=20000)
+    bootstrap_seed: int = Field(default=0, ge=0)
 
 
 def probe_misfit(p: ProbeSpec, bounds, section: str = "[probe]") -> str | None:

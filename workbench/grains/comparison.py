@@ -16,6 +16,12 @@ with ``skill = 1 - err(theory) / err(baseline)`` overall, by distance band and p
 
 Errors are relative L2 of σ as a tensor (Frobenius weights), per component normalised by the
 same tensor norm (so a near-zero component does not blow up), over equal-weight samples.
+
+Uncertainty (workbench.grains.uncertainty): every error and skill, in total and by band,
+carries a spatial block-bootstrap 95 % interval (``ci95``), every skill a ``resolved``
+verdict (beats / loses only where the interval excludes zero), and with the mean-fabric
+baseline ``fabric_correction`` gives the correlation and slope of the residual grains - mean
+fabric on the correction theory - mean fabric.
 """
 
 from __future__ import annotations
@@ -125,9 +131,14 @@ def skill(theory: dict, baseline: dict) -> dict:
 
 def compare_stress(forces, kernel: Kernel, continuum_stress: StressFn, domain: Domain,
                    samples: int = 40, baselines: dict[str, StressFn] | None = None,
-                   grain_stress: np.ndarray | None = None) -> dict:
+                   grain_stress: np.ndarray | None = None,
+                   bootstrap: dict | None = None) -> dict:
     """The report["comparison"] numbers for a force solution and a continuum stress field
-    (a callable points -> (N, 3) xx, yy, xy), with the baselines' errors and skills."""
+    (a callable points -> (N, 3) xx, yy, xy), with the baselines' errors and skills, each
+    with its block-bootstrap interval (``bootstrap``: keyword arguments of
+    uncertainty.annotate, block_widths, replicates, seed)."""
+    from workbench.grains.uncertainty import annotate
+
     pts, _ = sample_points(domain, samples)
     dk = DomainKernel(kernel, domain, pts)
     s_raw = cg_stress(forces, kernel, pts, domain) if grain_stress is None else grain_stress
@@ -155,10 +166,12 @@ def compare_stress(forces, kernel: Kernel, continuum_stress: StressFn, domain: D
                             {k: b[k] for k in ("from_widths", "to_widths", "sigma_l2_rel")}
                             for b in raw["by_distance_from_boundary"]]}
     out["baselines"] = {}
+    fields = {}
     for name, fn in (baselines or {}).items():
-        e = stress_errors(dk.average(fn), s_cg, bands)
+        fields[name] = dk.average(fn)
+        e = stress_errors(fields[name], s_cg, bands)
         out["baselines"][name] = {**e, "skill": skill(theory, e)}
-    return out
+    return annotate(out, pts, kernel.width, s_cg, s_c, fields, bands, **(bootstrap or {}))
 
 
 def window_study(solutions: dict, kernel: Kernel, continuum_stress: StressFn, domain: Domain,
@@ -222,11 +235,12 @@ def baseline_fields(solution_stress: StressFn, fabric, domain: Domain,
 
 def compare_with_baselines(forces, kernel: Kernel, solution_stress: StressFn, fabric,
                            domain: Domain, solve: Callable[[object], object],
-                           samples: int = 40) -> dict:
+                           samples: int = 40, bootstrap: dict | None = None) -> dict:
     """compare_stress with the three baselines of theory.md §9 (see baseline_fields)."""
     base = baseline_fields(solution_stress, fabric, domain, solve, samples)
     Fm = base.pop("_mean_fabric_value")
-    out = compare_stress(forces, kernel, solution_stress, domain, samples, baselines=base)
+    out = compare_stress(forces, kernel, solution_stress, domain, samples, baselines=base,
+                         bootstrap=bootstrap)
     out["baselines"]["mean_fabric"]["fabric"] = [float(Fm[0, 0]), float(Fm[0, 1]),
                                                  float(Fm[1, 1])]
     out["baselines"]["uniform"]["stress"] = list(map(float, base["uniform"](np.zeros((1, 2)))[0]))

@@ -38,6 +38,9 @@ BLOCK_WIDTHS = 4.0
 REPLICATES = 1000
 SEED = 0
 LEVEL = 0.95
+#: fewest blocks worth resampling: a smaller domain gets smaller blocks, down to MIN_WIDTHS
+MIN_BLOCKS = 16
+MIN_WIDTHS = 2.0
 COMPONENTS = ("xx", "yy", "xy")
 
 
@@ -105,12 +108,17 @@ class Bootstrap:
 
     @property
     def inflation(self) -> float:
-        """Edge correction of the replicates' spread, 1/√(1 - w/b): resampling whole blocks
-        drops the covariance of points on either side of a block edge, a fraction of the
-        variance of about w/b for a field averaged by a kernel of width w (measured on
-        kernel-smoothed noise: 0.92-1.06 w/b for b = 2-8 w, tests/test_comparison_uncertainty
-        .py); the deviations of the replicates from the sample's value are scaled by this."""
-        return 1.0 / np.sqrt(max(1.0 - self.width / self.side, 0.25))
+        """Scale of the replicates' deviations from the sample's value: the edge correction
+        1/√(1 - w/b) (resampling whole blocks drops the covariance of points on either side
+        of a block edge, a fraction of the variance of about w/b for a field averaged by a
+        kernel of width w: measured 0.92-1.06 w/b on kernel-smoothed noise for b = 2-8 w),
+        times the small-sample factor t_{B-1}/z · √(B/(B-1)) of B blocks (the replicates'
+        variance is the plug-in one of B values)."""
+        from scipy.stats import norm, t
+
+        nb = max(self.blocks, 3)
+        small = t.ppf(0.975, nb - 1) / norm.ppf(0.975) * np.sqrt(nb / (nb - 1))
+        return float(small / np.sqrt(max(1.0 - self.width / self.side, 0.25)))
 
     def ci(self, reps: np.ndarray, level: float = LEVEL) -> list[float] | None:
         """The interval of a statistic from its (1 + replicates,) values (row 0 the sample)."""
@@ -145,12 +153,12 @@ class Bootstrap:
         cols = np.column_stack([np.ones(len(xf)), xf, yf, (xf * xf).sum(1), (yf * yf).sum(1),
                                 (xf * yf).sum(1)])
         s = self.sums(cols, mask)
-        n = s[:, :1]
-        mx, my = s[:, 1:4] / n, s[:, 4:7] / n
-        sxx = s[:, 7] / n[:, 0] - (mx * mx).sum(1)
-        syy = s[:, 8] / n[:, 0] - (my * my).sum(1)
-        sxy = s[:, 9] / n[:, 0] - (mx * my).sum(1)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):   # a replicate missing the band
+            n = s[:, :1]
+            mx, my = s[:, 1:4] / n, s[:, 4:7] / n
+            sxx = s[:, 7] / n[:, 0] - (mx * mx).sum(1)
+            syy = s[:, 8] / n[:, 0] - (my * my).sum(1)
+            sxy = s[:, 9] / n[:, 0] - (mx * my).sum(1)
             return sxy / np.sqrt(sxx * syy), sxy / sxx
 
 
@@ -176,6 +184,9 @@ def annotate(out: dict, points: np.ndarray, width: float, grains: np.ndarray,
     beside every skill, ``fabric_correction`` (the correlation and slope of the residual
     grains - mean fabric on the correction theory - mean fabric) and ``uncertainty`` (how the
     intervals were made). All arrays are (N, 3) kernel-averaged stresses at ``points``."""
+    span = np.ptp(np.asarray(points, float), axis=0)
+    fit = float(np.sqrt(span.prod() / MIN_BLOCKS)) / width
+    block_widths = max(min(block_widths, fit), min(MIN_WIDTHS, block_widths))
     boot = Bootstrap.on(points, width, block_widths, replicates, seed)
     masks = [None] + [m for _, m in bands]
     e_t = [boot.errors(theory, grains, m) for m in masks]
@@ -202,9 +213,12 @@ def annotate(out: dict, points: np.ndarray, width: float, grains: np.ndarray,
     out["uncertainty"] = {
         "method": "spatial block bootstrap, percentile intervals", "level": level,
         "block_widths": float(block_widths), "block_side": float(block_widths * width),
-        "blocks": boot.blocks, "edge_correction": boot.inflation,
+        "blocks": boot.blocks, "inflation": boot.inflation,
         "replicates": int(replicates), "seed": int(seed),
-        "verdicts": "beats / loses only where the skill's interval excludes zero"}
+        "verdicts": "beats / loses only where the skill's interval excludes zero",
+        **({"note": f"only {boot.blocks} blocks of {block_widths:.2g} kernel widths: the "
+                    "intervals rest on few independent regions (coverage below 95 %)"}
+           if boot.blocks < MIN_BLOCKS else {})}
     return out
 
 

@@ -235,15 +235,19 @@ def compare(case: Case, fabric: FabricField, forces: ForceSolution, solution: So
     if not isinstance(fabric, GrainFabric):
         raise FabricError("[discrete] compare needs a grain-scale fabric estimator (loop or "
                           "contact), whose kernel coarse-grains the discrete stress too")
-    points = case.model.discrete.compare_points
+    spec = case.model.discrete
+    points = spec.compare_points
+    boot = {"block_widths": spec.bootstrap_block, "replicates": spec.bootstrap_replicates,
+            "seed": spec.bootstrap_seed}
     if registry is None or problem is None:
-        out = compare_stress(forces, fabric.kernel, solution.stress, domain, points)
+        out = compare_stress(forces, fabric.kernel, solution.stress, domain, points,
+                             bootstrap=boot)
     else:
         def solve_with(f):
             return solve(case, registry, P(problem.domain, f, problem.boundary, problem.rhs))
 
         out = compare_with_baselines(forces, fabric.kernel, solution.stress, fabric, domain,
-                                     solve_with, points)
+                                     solve_with, points, bootstrap=boot)
     out["M"] = float(fabric.M)
     return out
 

@@ -15,6 +15,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from workbench.study.execute import STUDY_HINT
 from workbench.study.sweep import Sweep
 
@@ -51,6 +53,19 @@ KEY_COLUMNS: dict[str, str] = {
     "skill_vs_uniform": "comparison.baselines.uniform.skill.sigma_l2_rel",
     "skill_vs_isotropic": "comparison.baselines.isotropic.skill.sigma_l2_rel",
     "skill_vs_mean_fabric": "comparison.baselines.mean_fabric.skill.sigma_l2_rel",
+    # their block-bootstrap 95 % intervals (docs/comparison.md) and the verdicts they allow
+    "grains_sigma_l2_rel_lo": "comparison.ci95.sigma_l2_rel.0",
+    "grains_sigma_l2_rel_hi": "comparison.ci95.sigma_l2_rel.1",
+    **{f"skill_vs_{b}_{end}": f"comparison.baselines.{b}.skill.ci95.sigma_l2_rel.{i}"
+       for b in ("uniform", "isotropic", "mean_fabric") for i, end in ((0, "lo"), (1, "hi"))},
+    "verdict_vs_isotropic": "comparison.baselines.isotropic.skill.resolved",
+    # the fabric correction (theory - mean fabric) against the residual (grains - mean fabric)
+    "correction_correlation": "comparison.fabric_correction.correlation",
+    "correction_correlation_lo": "comparison.fabric_correction.correlation_ci95.0",
+    "correction_correlation_hi": "comparison.fabric_correction.correlation_ci95.1",
+    "correction_slope": "comparison.fabric_correction.slope",
+    "correction_slope_lo": "comparison.fabric_correction.slope_ci95.0",
+    "correction_slope_hi": "comparison.fabric_correction.slope_ci95.1",
     "dofs": "solver.dofs",
     "residual": "solver.residual",
     "reused_stages": "reused_stages",
@@ -109,9 +124,10 @@ def results_frame(sweep: Sweep, records: dict[str, dict]):
 
 
 def spread_frame(sweep: Sweep, df):
-    """Mean and standard deviation (n - 1) over the sweep's ``spread`` axis of every numeric
-    report column, over the cases that ran ok; one row per combination of the other axes,
-    with ``cases`` and ``ok`` counts. None without a spread axis."""
+    """Mean, standard deviation (n - 1) and standard error of the mean (s.d./√n) over the
+    sweep's ``spread`` axis of every numeric report column, over the cases that ran ok; one
+    row per combination of the other axes, with ``cases`` and ``ok`` counts. None without a
+    spread axis."""
     import pandas as pd
 
     over = sweep.spread
@@ -129,6 +145,7 @@ def spread_frame(sweep: Sweep, df):
         row.update(cases=len(part), ok=len(ok))
         for c in numbers:
             row[f"{c}_mean"], row[f"{c}_std"] = ok[c].mean(), ok[c].std()
+            row[f"{c}_sem"] = row[f"{c}_std"] / np.sqrt(ok[c].notna().sum())
         out.append(row)
     return pd.DataFrame(out)
 
