@@ -26,6 +26,15 @@ Construction.
    contacts, so ever fewer contacts and fewer sliding ones carry the load (z about 3.2).
    Contacts without force are dropped (a rigid contact without force is no contact).
 The packing carries these forces (like a DEM result), so [discrete] uses them ("from file").
+
+What the forces are: an admissible-state generator, not a physical force state. Among the
+many force states that balance every grain inside the Coulomb cone the LP picks one vertex by
+its random costs; a DEM's forces (elastic contacts, a loading history) are another member of
+the same set. The vertex is fixed by the seed on a given machine and scipy build (two runs
+give the same numbers to the last digit), but the jamming minimisation's trajectory and
+HiGHS's vertex can differ between builds and CPUs, so a single packing's numbers are not
+portable: results.md states the dense cases as seed ensembles with standard errors and
+takes its findings from the stored DEM packings.
 """
 
 from __future__ import annotations
@@ -311,7 +320,8 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
 class DenseSource(PackingSource):
     name = "dense"
     description = ("jammed bidisperse disks in a walled box with an admissible (compressive, "
-                   "Coulomb) force state under a wall stress: a vertex of the force polytope")
+                   "Coulomb) force state under a wall stress: a vertex of the force polytope, "
+                   "an admissible-state generator rather than a physical force state")
     Params = DenseParams
 
     def load(self, params: DenseParams, context: Context) -> Packing:
