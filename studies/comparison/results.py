@@ -1,6 +1,7 @@
 """The grains-versus-continuum results of docs/results.md: run the cases, tabulate, plot.
 
     python studies/comparison/results.py [--out DIR] [--cases NAME,NAME] [--sweep]
+        [--sweep-table CSV] [--ensemble CSV:BY:OVER] [--from-reports]
 
 runs each shipped discrete case (``cases/<name>.toml``, stage cache off) and, with
 ``--sweep``, the seed ensemble ``cases/sweeps/grains-vs-continuum.sweep.toml``; writes
@@ -80,14 +81,27 @@ def run_sweep(out: Path, table: Path | None = None) -> list[dict]:
         from workbench.study import run_sweep as sweep
 
         df = sweep(SWEEP, out=out / "sweep", force=True)
-    rows = []
-    for M, part in df.groupby("fabric.M"):
-        ok = part[part["status"] == "ok"]
-        row = {"M": float(M), "seeds": [int(s) for s in ok["packing.seed"]]}
-        for col in ("grains_sigma_l2_rel", "uniform_sigma_l2_rel", "isotropic_sigma_l2_rel",
+    return ensemble(df, "fabric.M", "packing.seed")
+
+
+ENSEMBLE_COLUMNS = ("grains_sigma_l2_rel", "uniform_sigma_l2_rel", "isotropic_sigma_l2_rel",
                     "mean_fabric_sigma_l2_rel", "skill_vs_uniform", "skill_vs_isotropic",
                     "skill_vs_mean_fabric", "correction_correlation", "correction_slope",
-                    "sqrtM_over_L", "xi_f_over_bound"):
+                    "sqrtM_over_L", "xi_f_over_bound")
+
+
+def ensemble(df, by: str, over: str) -> list[dict]:
+    """Per value of the axis ``by`` (M, or a DEM ensemble's kind): the mean and standard
+    error over the axis ``over`` (the seeds) of each number, and each packing's skill against
+    isotropic elasticity with its own interval. Works on any sweep's results table."""
+    rows = []
+    for key, part in df.groupby(by, sort=False):
+        ok = part[part["status"] == "ok"]
+        row = {by.rsplit(".", 1)[-1]: key if isinstance(key, str) else float(key),
+               "seeds": [str(s) for s in ok[over]]}
+        for col in ENSEMBLE_COLUMNS:
+            if col not in ok:
+                continue
             v = ok[col].to_numpy(float)
             row[col] = [float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v)))]
         row["per_seed_skill_vs_isotropic"] = [
@@ -174,6 +188,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweep", action="store_true")
     ap.add_argument("--sweep-table", type=Path,
                     help="with --sweep: tabulate this results.csv instead of running it")
+    ap.add_argument("--ensemble", action="append", default=[], metavar="CSV:BY:OVER",
+                    help="also tabulate a sweep's results.csv (a DEM ensemble, say) by axis BY "
+                         "over axis OVER, e.g. out/sweeps/dem-periodic/results.csv:kind:seed")
     ap.add_argument("--from-reports", action="store_true",
                     help="tabulate the reports already in --out instead of running")
     args = ap.parse_args(argv)
@@ -187,10 +204,25 @@ def main(argv: list[str] | None = None) -> int:
     else:
         cases = {n: run_case(n, args.out) for n in names}
     sweep = run_sweep(args.out, args.sweep_table) if args.sweep else None
-    numbers = {"cases": cases, **({"sweep": sweep} if sweep else {})}
+    extra = {}
+    for spec in args.ensemble:
+        import pandas as pd
+
+        path, by, over = spec.rsplit(":", 2)
+        extra[Path(path).parent.name] = ensemble(pd.read_csv(path), by, over)
+    numbers = {"cases": cases, **({"sweep": sweep} if sweep else {}),
+               **({"ensembles": extra} if extra else {})}
     (HERE / "results.json").write_text(json.dumps(numbers, indent=1) + "\n")
     figure(cases, ROOT / "docs" / "figures" / "results-skill.png")
     print(markdown(cases, sweep))
+    for name, rows in extra.items():
+        print(f"\n{name}: kind, seeds, skill vs isotropic (mean ± s.e.), r, slope")
+        for r in rows:
+            key = next(iter(r))
+            print(f"| {r[key]} | {len(r['seeds'])} | "
+                  + " | ".join(f"{r[c][0]:+.2f} ± {r[c][1]:.2f}" for c in
+                               ("skill_vs_isotropic", "correction_correlation",
+                                "correction_slope") if c in r) + " |")
     return 0
 
 
