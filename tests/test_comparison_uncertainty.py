@@ -114,3 +114,54 @@ def test_verdict_only_where_the_interval_excludes_zero():
     assert resolved([-0.1, 0.1]) == "not resolved"
     assert resolved(None) == "not resolved"
     assert interval(np.array([np.nan, 1.0])) is None
+
+
+def test_annotate_puts_intervals_beside_every_error_and_skill():
+    """A theory closer to the grains than a baseline by far more than the noise is 'beats',
+    the reverse 'loses'; every band and component has its interval, around its own value."""
+    from workbench.grains.uncertainty import annotate
+
+    pts, idx, var, h = _noise_setup(30.0, 120, 40)
+    rng = np.random.default_rng(9)
+
+    def field(scale):
+        return scale * np.stack([gaussian_filter(rng.standard_normal((120, 120)), 1.0 / h,
+                                                 mode="wrap")[idx[:, 0], idx[:, 1]]
+                                 for _ in range(3)], 1)
+
+    grains = np.tile([1.0, 0.5, 0.0], (len(pts), 1)) + field(1.0)
+    theory, far, near = grains + field(0.5), grains + field(2.0), grains + field(0.1)
+    inner = np.hypot(*(pts - 15.0).T) < 8
+    bands = [({"from_widths": 0.0, "to_widths": 4.0}, ~inner),
+             ({"from_widths": 4.0, "to_widths": None}, inner)]
+
+    def errs(pred):
+        d = ((pred - grains) * FROB) ** 2
+        n = ((grains * FROB) ** 2).sum()
+        e = {"sigma_l2_rel": float(np.sqrt(d.sum() / n)), "xx": 0.0, "yy": 0.0, "xy": 0.0}
+        return {**e, "by_distance_from_boundary": [
+            {**b, "sigma_l2_rel": float(np.sqrt(d[m].sum() / ((grains[m] * FROB) ** 2).sum())),
+             "xx": 0.0, "yy": 0.0, "xy": 0.0} for b, m in bands]}
+
+    def skill(t, b):
+        return {"sigma_l2_rel": 1 - t["sigma_l2_rel"] / b["sigma_l2_rel"],
+                "by_distance_from_boundary": [
+                    {"sigma_l2_rel": 1 - x["sigma_l2_rel"] / y["sigma_l2_rel"]}
+                    for x, y in zip(t["by_distance_from_boundary"],
+                                    b["by_distance_from_boundary"], strict=True)]}
+
+    out = errs(theory)
+    out["baselines"] = {"far": {**errs(far), "skill": skill(errs(theory), errs(far))},
+                        "mean_fabric": {**errs(near), "skill": skill(errs(theory),
+                                                                     errs(near))}}
+    annotate(out, pts, 1.0, grains, theory, {"far": far, "mean_fabric": near}, bands)
+    assert out["baselines"]["far"]["skill"]["resolved"] == "beats"
+    assert out["baselines"]["mean_fabric"]["skill"]["resolved"] == "loses"
+    lo, hi = out["ci95"]["sigma_l2_rel"]
+    assert lo < out["sigma_l2_rel"] < hi
+    for row in out["baselines"]["far"]["skill"]["by_distance_from_boundary"]:
+        lo, hi = row["ci95"]["sigma_l2_rel"]
+        assert lo < row["sigma_l2_rel"] < hi and row["resolved"] == "beats"
+    assert out["uncertainty"]["blocks"] >= 16
+    assert set(out["fabric_correction"]) >= {"correlation", "correlation_ci95", "slope",
+                                             "slope_ci95", "by_distance_from_boundary"}
