@@ -165,3 +165,15 @@ def test_annotate_puts_intervals_beside_every_error_and_skill():
     assert out["uncertainty"]["blocks"] >= 16
     assert set(out["fabric_correction"]) >= {"correlation", "correlation_ci95", "slope",
                                              "slope_ci95", "by_distance_from_boundary"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("L", [10.0, 16.0])
+def test_small_domain_coverage_is_as_documented(L):
+    """On domains a few kernel widths across (16-64 blocks of 2 w) the interval is somewhat
+    too narrow: docs/comparison.md states 0.87-0.89; checked within the binomial tolerance
+    of 200 trials, and below the nominal level."""
+    cov = _coverage(L, int(8 * L), 40, 2.0, 200, seed=11)
+    print(f"coverage of the 95 % interval, L = {L} w, blocks of 2 w: {cov:.3f}")
+    tol = 3 * np.sqrt(0.88 * 0.12 / 200)
+    assert 0.87 - tol <= cov <= 0.89 + tol
