@@ -59,7 +59,10 @@ def test_case_reproduces_its_stated_numbers(name, tmp_path):
 
 
 @pytest.mark.slow
-def test_seed_ensemble_reproduces_its_stated_means(tmp_path):
+def test_seed_ensemble_reproduces_its_stated_means(tmp_path, monkeypatch):
+    """The sweep as on a fresh clone: its own empty stage cache (the stated numbers were made
+    so; a run reusing stages stored by an earlier run gave a different slope at M = 200)."""
+    monkeypatch.setenv("STRESSGEO_CACHE_DIR", str(tmp_path / "cache"))
     if "sweep" not in STATED:
         pytest.fail("studies/comparison/results.json has no sweep: run results.py --sweep")
     got = {r["M"]: r for r in _results_module().run_sweep(tmp_path)}
