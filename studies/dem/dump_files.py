@@ -76,11 +76,14 @@ def response_contacts(base: Path, loaded: Path, out: Path, frame: Path | None = 
     return int(keep.sum())
 
 
-def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = None) -> int:
+def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = None,
+                   atoms: Path | None = None) -> int:
     """Write the loaded minus the base wall forces per atom (``fix wall/gran contacts``
     columns): flag 1 where either state touches a wall, the contact point of the state that
     touches (the walls do not move between the two), force the difference; the header of
-    ``frame`` (default ``base``)."""
+    ``frame`` (default ``base``). With ``atoms`` (the configuration the response is read
+    with), a contact point lies straight below or above its atom's centre there (the walls
+    are the planes y = const)."""
     hb, cb, _ = read_dump(base)
     hl, cl, _ = read_dump(loaded)
     hb = read_dump(frame)[0] if frame is not None else hb
@@ -99,6 +102,9 @@ def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = Non
         v = np.where(touch_l[:, None], vl, vb)          # flag, point and radius
         v[:, 0] = (touch_b | touch_l).astype(float)
         v[:, 1:4] = vl[:, 1:4] - vb[:, 1:4]
+        if atoms is not None:
+            _, ca, _ = read_dump(atoms)
+            v[:, 4] = ca["x"][np.searchsorted(ca["id"].astype(np.int64), ids)]
         for k in range(1, 9):
             out_cols[col[k]] = v[:, k - 1]
     write_dump(out, hb, out_cols, integer=("id",))

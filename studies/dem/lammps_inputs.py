@@ -175,36 +175,64 @@ unfix           baro
 """ + biax + _relax_and_dump("base", mat, walls=False))
 
 
+def _compress(pressure: float, rate: float, nmax: int, settle: int, mat: Material,
+              tag: str) -> str:
+    """Compress the box and the top wall at ``rate`` until the top wall carries ``pressure``;
+    the stress of a moving wall is partly dynamic, so after each stop the walls rest
+    ``settle`` steps, and the compression goes on while the static wall pressure is below 0.9
+    of the target (at most 40 times)."""
+    return f"""variable        iter_{tag} loop 40
+label           more_{tag}
+fix             squeeze all deform 1 x erate -{rate:g} y final 0 $(yhi*{1 - rate * nmax * mat.dt:.12g}:%.12g) remap x
+fix             reach all halt 100 v_pwall > {pressure:g} error continue
+run             {nmax}
+unfix           reach
+unfix           squeeze
+run             {settle}
+variable        pnow equal $(v_pwall:%.12g)
+if              "${{pnow}} > {0.9 * pressure:g}" then "jump SELF done_{tag}"
+next            iter_{tag}
+jump            SELF more_{tag}
+label           done_{tag}
+"""
+
+
 def walled(n: int, seed: int, pressure: float, shear: float, mat: Material,
            load_text: str = "") -> str:
     """Periodic in x between a fixed floor (y = 0) and a plane top wall: a gas at area fraction
     0.25 squeezed at one engineering strain rate in x (the box) and y (the top wall) to 0.70,
-    left to come to rest, then compressed five times slower until the top wall carries ``pressure`` per unit length,
+    left to come to rest, then compressed ten times slower until the top wall carries
+    ``pressure`` per unit length at rest (0.9 of it at least),
     relaxed and dumped as ``base``; with ``shear`` > 0 the top wall is first moved along x by
     ``shear`` times the height (simple shear at constant height, anisotropic fabric). Then
     ``load_text`` (``loads``) runs on the base state."""
     area = pi / 4 * n * mat.mean_d2
     l0 = (area / 0.25) ** 0.5
-    fast, slow = 5.0e-3, 1.0e-3
+    fast, slow = 1.0e-2, 1.0e-3
     strain1 = 1 - (0.25 / 0.70) ** 0.5
+    nmax, settle = 200000, 5000
     sh = ""
     if shear > 0:
         sh = f"""# simple shear: the top wall moves along x by {shear:g} x its height, at fixed height
 variable        h0 equal $(v_ytop:%.12g)
 variable        s2 equal $(step)
-variable        dx equal {slow:g}*v_h0*(step-v_s2)*dt
-run             {round(shear / slow / mat.dt)}
+variable        dx equal {2 * slow:g}*v_h0*(step-v_s2)*dt
+run             {round(shear / (2 * slow) / mat.dt)}
 variable        dxf equal $(v_dx:%.12g)
 variable        dx equal ${{dxf}}
+# the loose packing contracts under shear at a fixed height and loses its pressure
+# (liquefaction): it is compressed again, with the top wall at its new x, to the pressure
+variable        dy equal yhi-{l0:.12g}
+""" + _compress(pressure, slow, nmax, settle, mat, "c2") + """variable        dyf equal $(v_dy:%.12g)
+variable        dy equal ${dyf}
 """
     h1 = l0 * (0.25 / 0.70) ** 0.5
-    nmax = 300000
     return (_head("p f p") + f"""region          box block 0 {l0:.12g} 0 {l0:.12g} -0.5 0.5 units box
 create_box      1 box
 region          gas block EDGE EDGE 0.7 {l0 - 0.7:.12g} -0.5 0.5 units box
 """ + _grains(n, seed, mat, "gas") + _setup(mat) + _walls(mat, l0) + f"""
-# squeeze: the box (atoms remapped affinely towards the floor) and the top wall with it, at one
-# engineering rate in x and y, to area fraction 0.70; then left to come to rest
+# squeeze: the box (atoms remapped affinely towards the floor) with the top wall at its top, at
+# one engineering rate in x and y, to area fraction 0.70; then left to come to rest
 variable        pwall equal -c_wt[2]/lx
 thermo_style    custom step ke pxx pyy lx v_ytop v_pwall c_fmax
 thermo          10000
@@ -212,15 +240,10 @@ variable        dy equal yhi-{l0:.12g}
 fix             squeeze all deform 1 x final 0 {h1:.12g} y final 0 {h1:.12g} remap x
 run             {round(strain1 / fast / mat.dt)}
 unfix           squeeze
-run             10000
-# compression five times slower until the top wall carries the pressure
-fix             squeeze all deform 1 x erate -{slow:g} y final 0 {h1 * (1 - slow * nmax * mat.dt):.12g} remap x
-fix             reach all halt 100 v_pwall > {pressure:g} error continue
-run             {nmax}
-unfix           reach
-unfix           squeeze
-variable        dyf equal $(v_dy:%.12g)
-variable        dy equal ${{dyf}}
+run             {settle}
+# compression ten times slower until the top wall carries the pressure at rest
+""" + _compress(pressure, slow, nmax, settle, mat, "c1") + """variable        dyf equal $(v_dy:%.12g)
+variable        dy equal ${dyf}
 """ + sh + _relax_and_dump("base", mat, walls=True) + load_text)
 
 
@@ -268,12 +291,14 @@ variable        lfy {style} {fy}
 fix             load loaded addforce v_lfx v_lfy 0.0
 variable        dfx atom v_lfx
 variable        dfy atom v_lfy
-run             0
+""" + _relax_and_dump(load, mat, walls=True) + f"""# the applied forces at rest (wave: at the grains' final positions)
 dump            load loaded custom 1 {load}.load id v_dfx v_dfy
 dump_modify     load format float %.12g sort id colname 2 fx colname 3 fy
 run             0
 undump          load
-""" + _relax_and_dump(load, mat, walls=True) + "unfix           load\ngroup           loaded delete\n"
+unfix           load
+group           loaded delete
+"""
             + "variable        pick delete\nvariable        lfx delete\nvariable        lfy delete\n"
             + "variable        dfx delete\nvariable        dfy delete\n"
             + (_relax_and_dump(f"rest-{load}", mat, walls=True) if k < len(names) - 1 else ""))

@@ -3,14 +3,15 @@
     python studies/dem/make_packings.py OUT [--kinds K,K] [--seeds 1-10] [--n 2000] [--prune]
         [--loads point,patch,traction,wave] [--jobs 2] [--lmp PATH]
 
-Each packing goes to ``OUT/<kind>/seed-<s>/``: the LAMMPS inputs it ran (``in.base``,
-``in.<load>``), the relaxed states (``<state>.atoms``, ``.contacts``, ``.walls``, ``.load``, see
-``lammps_inputs``), for every load ``response-<load>.contacts`` and ``.walls`` (the loaded
-minus the base forces, ``dump_files.response_contacts``), and ``summary.json``: the protocol,
-the ``STATE`` numbers LAMMPS printed for each state (kinetic energy, largest net force over
-the mean contact force, pressure tensor, wall forces), the seconds each LAMMPS run took, and
-facts counted from the files with numpy (grains, area fraction, z, force balance per grain,
-tensile normal forces). Kinds (``KINDS``): ``periodic-iso``, ``periodic-biaxial``,
+Each packing goes to ``OUT/<kind>/seed-<s>/``: the LAMMPS input it ran (``in.base``; one run
+makes the base state and, walled, every load), the relaxed states (``<state>.atoms``,
+``.contacts``, ``.walls``, ``<load>.load``, see ``lammps_inputs``), for every load
+``response-<load>.contacts`` and ``.walls`` (the loaded minus the unloaded forces,
+``dump_files.response_contacts``), and ``summary.json``: the protocol, the ``STATE`` numbers
+LAMMPS printed for each state (kinetic energy, largest net force over the mean contact force,
+pressure tensor, wall forces), the wall-clock and CPU seconds of the run, and facts counted
+from the files with numpy (grains, area fraction, z, force balance per grain, tensile normal
+forces). Kinds (``KINDS``): ``periodic-iso``, ``periodic-biaxial``,
 ``walled-iso``, ``walled-shear``; the loads act on the walled kinds only (they need a top wall).
 A packing whose ``summary.json`` exists is skipped (delete the folder to redo it).
 """
@@ -132,7 +133,8 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
                                      folder / f"response-{load}.contacts",
                                      folder / "base.contacts")
         dump_files.response_walls(folder / f"{ref}.walls", folder / f"{load}.walls",
-                                  folder / f"response-{load}.walls", folder / "base.walls")
+                                  folder / f"response-{load}.walls", folder / "base.walls",
+                                  folder / "base.atoms")
         states[load]["reference"] = ref
         states[load]["reference_shift_max"] = dump_files.max_shift(folder / "base.atoms",
                                                                    folder / f"{ref}.atoms")
@@ -193,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.prune:
                 prune(args.out / summary["kind"] / f"seed-{summary['seed']}")
             f = summary["facts"]["base"]
-            secs = sum(st["cpu_seconds"] for st in summary["states"].values())
+            secs = sum(st.get("cpu_seconds", 0.0) for st in summary["states"].values())
             print(f"{summary['kind']} seed {summary['seed']}: {f['grains']} grains, "
                   f"phi {f['area_fraction']:.4f}, z {f['z']:.3f}, "
                   f"balance max {f['balance_max']:.1e}, {secs:.0f} CPU s", flush=True)
