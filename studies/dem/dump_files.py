@@ -155,14 +155,16 @@ def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
     fmean = float(np.concatenate(mags).mean())
     bearing = count > 0
     res = np.hypot(net[:, 0], net[:, 1])[bearing] / fmean
-    fn_along = np.einsum("ij,ij->i", f[:, :2], branch)
+    # repulsive: along the branch vector from the neighbour; a grazing contact at zero overlap
+    # may carry a force of rounding size (1e-12) either way
+    fn_along = np.einsum("ij,ij->i", f[:, :2], branch) / np.hypot(branch[:, 0], branch[:, 1])
     return {"grains": int(len(ids)), "pair_contacts": int(len(ij)),
             "area_fraction": float(np.pi * np.sum(rad**2) / (lx * height)),
             "rattlers": int((~bearing).sum()),
             "z": float(count[bearing].mean()),
             "mean_force": fmean,
             "balance_median": float(np.median(res)), "balance_max": float(res.max()),
-            "tensile_normal_forces": int((fn_along < 0).sum())}
+            "tensile_normal_forces": int((fn_along < -1e-9 * fmean).sum())}
 
 
 def max_shift(a: Path, b: Path) -> float:
