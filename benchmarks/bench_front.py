@@ -1,5 +1,5 @@
 """The mfem error-per-second front against NGSolve HHJ on the aniso-square problem, and the
-accuracy floor (the claims of the README's bench section).
+accuracy floor (the claims of docs/performance.md, benchmarks).
 
     .venv/bin/python benchmarks/bench_front.py [--out DIR]
 

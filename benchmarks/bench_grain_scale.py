@@ -1,4 +1,4 @@
-"""Benchmark: grain-scale cost from 1e3 to 1e6 grains (README "Speed").
+"""Benchmark: grain-scale cost from 1e3 to 1e6 grains (docs/performance.md, "Speed").
 
 For synthetic isostatic packings (bounded, 3 Lloyd rounds) of N grains, each size in a fresh
 process, prints the seconds (wall and CPU) of: the packing source; the contact network and

@@ -1,4 +1,4 @@
-"""Benchmark: nothing done twice, and the cost of a small run (README "Speed").
+"""Benchmark: nothing done twice, and the cost of a small run (docs/performance.md, "Speed").
 
 Prints
 1. `stressgeo run cases/uniform-compression.toml --no-cache` as a whole process (the small fd

@@ -1,4 +1,4 @@
-"""The stability table of the mfem backend (README bench section).
+"""The stability table of the mfem backend (docs/performance.md, benchmarks).
 
     .venv/bin/python benchmarks/bench_stability.py
 

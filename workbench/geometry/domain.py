@@ -163,7 +163,7 @@ class Domain:
 
     @cached_property
     def diameter(self) -> float:
-        """Domain scale L: the largest distance between two points of Ω (README, verdict);
+        """Domain scale L: the largest distance between two points of Ω (docs/theory.md §6);
         for a polygon the hull's diameter by rotating calipers (O(n log n) in its vertices)."""
         if self.shape == "rectangle":
             x0, y0, x1, y1 = self.params["bounds"]
