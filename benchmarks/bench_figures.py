@@ -1,7 +1,7 @@
 """Benchmark: seconds per png figure, the first of a process and the later ones, per renderer.
 
 Each renderer (``[output.png] renderer``: pyvista for the fields and the packing, matplotlib
-for everything) draws the picture tests' cases (tests/test_pictures.py) in a fresh process, so
+for everything) draws the picture tests' cases (tests/outputs/test_pictures.py) in a fresh process, so
 the first figure pays what a run pays once (the plotting imports, VTK's shader compilation)
 and the later ones what each further figure costs. Printed per figure: wall seconds (what it
 cost on this machine, which is shared) and CPU seconds of the process. Also a packing of
@@ -84,7 +84,7 @@ def big_packing_rows(grains: int = 100_000) -> list[dict]:
 
 
 def _child(renderer: str, big: bool) -> list[dict]:
-    from tests.test_pictures import picture_cases
+    from tests.outputs.test_pictures import picture_cases
 
     rows = []
     for name, raw in picture_cases().items():

@@ -4,7 +4,7 @@ Written here rather than with meshio because importing meshio loads every one of
 and its command line (rich included): 40 ms of a 0.6 s run, for one file layout. The layout is
 VTK's XML format with inline base64 "binary" arrays, each a UInt64 byte count followed by the
 little-endian values, as meshio's own uncompressed writer lays it out; meshio reads it back
-(tests/test_vtu_file.py).
+(tests/outputs/test_vtu_file.py).
 """
 
 from __future__ import annotations

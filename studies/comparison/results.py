@@ -7,7 +7,7 @@ runs each shipped discrete case (``cases/<name>.toml``, stage cache off) and, wi
 ``--sweep``, the seed ensemble ``cases/sweeps/grains-vs-continuum.sweep.toml``; writes
 ``results.json`` (every number the results page states, with its 95 % interval), prints the
 markdown tables of docs/results.md and draws ``docs/figures/results-skill.png`` (each skill
-with its interval). ``tests/test_results_numbers.py`` (slow) re-runs the cases and checks
+with its interval). ``tests/grains/test_results_numbers.py`` (slow) re-runs the cases and checks
 each stated number against the committed ``studies/comparison/results.json``.
 """
 

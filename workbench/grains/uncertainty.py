@@ -14,7 +14,7 @@ so the intervals reproduce to the last digit.
 Resampling whole blocks loses the covariance across block edges, so the replicates' spread
 is too small by a fraction of about w/b (block side b, kernel width w); their deviations from
 the sample's value are scaled by 1/√(1 - w/b) before the percentile interval is taken (95 %
-by default; measured coverage in tests/test_comparison_uncertainty.py). A skill
+by default; measured coverage in tests/grains/test_comparison_uncertainty.py). A skill
 1 - err(theory)/err(baseline) is called ``beats`` or ``loses`` only when its interval excludes
 zero, and ``not resolved`` otherwise.
 """
