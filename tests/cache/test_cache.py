@@ -2,10 +2,9 @@
 
 import shutil
 
+from tests.conftest import CASES, ROOT
 from workbench import load_case, run_case
 from workbench.services.cache import stage_cache
-
-from tests.conftest import CASES, ROOT
 
 
 def test_packing_and_fabric_are_reused_until_an_input_changes(tmp_path):

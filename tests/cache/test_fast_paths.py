@@ -14,13 +14,12 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from tests.conftest import ROOT
 from workbench.fields.expressions import ScalarField, numeric, parse
 from workbench.fields.polynomial import Polynomial
 from workbench.geometry.periodic import PeriodicBox
 from workbench.grains.coarse_grain import SmoothField, make_kernel
 from workbench.grains.network import find_crossings
-
-from tests.conftest import ROOT
 
 
 def _all_pairs(field: SmoothField, pts: np.ndarray, L=None):

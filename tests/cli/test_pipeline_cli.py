@@ -7,9 +7,8 @@ import sys
 
 import pytest
 
-from workbench.cli.main import main
-
 from tests.conftest import CASES, read_case, requires_for
+from workbench.cli.main import main
 
 HEAVY = ("mfem", "gmsh", "matplotlib", "jinja2", "selenium", "pyvista", "vtk")
 

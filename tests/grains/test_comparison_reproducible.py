@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import json
 
-from workbench import load_case, run_case
-
 from tests.conftest import read_case
+from workbench import load_case, run_case
 
 #: report keys that record the run rather than its result
 VOLATILE = {"seconds", "stages"}

@@ -18,10 +18,9 @@ import numpy as np
 import pytest
 from stressgeo_plugins.sources.lammps import LammpsDumpSource
 
+from tests.importers.test_importers import lammps_executable
 from workbench import Context
 from workbench.grains.contact_filter import real_contacts
-
-from tests.importers.test_importers import lammps_executable
 
 STUDY = Path(__file__).resolve().parents[2] / "studies" / "dem"
 DATA = STUDY / "data"

@@ -12,14 +12,13 @@ import pytest
 from stressgeo_plugins.fabric.loop import resolve_width
 from stressgeo_plugins.sources.dense import make_dense
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.geometry.domain import rectangle
 from workbench.grains import forces as fm
 from workbench.grains.coarse_grain import make_kernel
 from workbench.grains.comparison import compare_stress
 from workbench.grains.network import build_network
-
-from tests.conftest import read_case
 
 
 def _raw_numbers(p):

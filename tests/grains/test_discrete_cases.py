@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
+from tests.conftest import CASES, read_case
 from workbench import load_case, run_case
 from workbench.errors import CaseError
-
-from tests.conftest import CASES, read_case
 
 
 @pytest.fixture(scope="module")

@@ -6,10 +6,9 @@ import json
 import numpy as np
 import pytest
 
+from tests.conftest import CASES, read_case
 from workbench import load_case, run_case
 from workbench.errors import CaseError
-
-from tests.conftest import CASES, read_case
 
 
 def test_imported_dem_packing_runs_to_verdict_and_report(tmp_path):

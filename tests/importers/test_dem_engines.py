@@ -27,13 +27,12 @@ from stressgeo_plugins.sources.liggghts import LiggghtsSource
 from stressgeo_plugins.sources.meshio_points import MeshioSource
 from stressgeo_plugins.sources.yade import YadeSource
 
+from tests.importers.test_importers import lammps_executable
 from workbench import Context
 from workbench.errors import PackingError
 from workbench.grains.contact_filter import real_contacts
 from workbench.grains.network import build_network
 from workbench.grains.packing import Packing
-
-from tests.importers.test_importers import lammps_executable
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 POUR = DATA / "lammps-pour"

@@ -23,10 +23,9 @@ from stressgeo_plugins.sources.mercury_restart import MercuryRestartSource
 from stressgeo_plugins.sources.meshio_points import MeshioSource
 from stressgeo_plugins.sources.yade import YadeSource
 
+from tests.importers.test_dem_engines import ENG, POUR, load, pour, raises, write
 from workbench.grains.contact_filter import real_contacts
 from workbench.grains.packing import Packing
-
-from tests.importers.test_dem_engines import ENG, POUR, load, pour, raises, write
 
 # --------------------------------------------------------------------------- other engines
 

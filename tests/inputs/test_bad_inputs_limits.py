@@ -10,9 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from workbench import load_case, run_case
-
 from tests.inputs.test_bad_inputs_cli import case_text, cli, refused, write
+from workbench import load_case, run_case
 
 UNIFORM = '[loading]\nkind = "uniform"\nstress = { xx = 1.0, yy = 2.0, xy = 0.0 }'
 
@@ -187,10 +186,9 @@ def test_meshing_longer_than_mesh_time_limit_is_refused(tmp_path):
 def test_a_residual_that_overflowed_is_a_solver_error(backend):
     """Past validation (a Runner used directly), ψ ~ 1e300 overflows the residual's norms to
     NaN; the backend must not call that converged (fd returned σ ~ 1e290 as a success)."""
+    from tests.conftest import read_case
     from workbench.errors import SolverError
     from workbench.run.runner import Runner
-
-    from tests.conftest import read_case
 
     case = read_case("aniso-mms.toml")
     case["loading"] = {"kind": "exact", "psi": "1e300*(x**2 + y**2)"}

@@ -2,10 +2,9 @@
 
 import pytest
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.errors import CaseError, LoadingError
-
-from tests.conftest import read_case
 
 SYNTH = {"source": "synthetic", "size": [30.0, 30.0], "seed": 1}
 

@@ -9,11 +9,10 @@ from importlib.metadata import PackageNotFoundError, distribution
 import numpy as np
 import pytest
 
+from tests.conftest import ROOT
 from workbench import load_case, run_case
 from workbench.errors import CaseError
 from workbench.plugin.registry import default_registry
-
-from tests.conftest import ROOT
 
 EXAMPLE = ROOT / "examples" / "stressgeo-example-plugin"
 

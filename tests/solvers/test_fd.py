@@ -5,10 +5,9 @@ import copy
 import numpy as np
 import pytest
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.errors import SolverError
-
-from tests.conftest import read_case
 
 
 def orders(errors, hs):

@@ -20,12 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import CASES
 from workbench.cli.main import main
 from workbench.errors import CaseError
 from workbench.study import load_sweep, run_sweep
 from workbench.study.execute import plan_groups
-
-from tests.conftest import CASES
 
 #: how the cases ran; reused_stages too: the stage cache persists on disk between sweeps
 RUN_COLUMNS = ["seconds", "attempts", "reused", "worker", "reused_stages"]

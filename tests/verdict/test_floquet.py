@@ -9,12 +9,11 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.continuum import floquet
 from workbench.continuum.fabric import FabricField, FabricSample, symmetric
 from workbench.errors import CaseError, FabricError
-
-from tests.conftest import read_case
 
 
 class Formula(FabricField):

@@ -7,9 +7,8 @@ import copy
 import numpy as np
 import pytest
 
-from workbench import load_case, run_case
-
 from tests.conftest import read_case
+from workbench import load_case, run_case
 
 
 def small_case():

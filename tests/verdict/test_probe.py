@@ -6,12 +6,11 @@ import copy
 import numpy as np
 import pytest
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.continuum.probe import analyse, boundary_data, flamant_normal_stress, geometry
 from workbench.errors import CaseError
 from workbench.geometry.domain import rectangle
-
-from tests.conftest import read_case
 
 FLAMANT_FWHM_OVER_Z = 2 * np.sqrt(np.sqrt(2) - 1)
 

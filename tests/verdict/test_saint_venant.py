@@ -5,10 +5,9 @@ anisotropic layers against their exact values (the layer of the same thickness).
 import numpy as np
 import pytest
 
+from tests.conftest import CASES
 from workbench import load_case, run_case
 from workbench.continuum import saint_venant as sv
-
-from tests.conftest import CASES
 
 
 def test_isotropic_half_plane_is_the_classical_solution():

@@ -6,11 +6,10 @@ import copy
 import numpy as np
 import pytest
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.continuum.fabric import FabricSample
 from workbench.continuum.prediction import largest_generalised_eigenvalue, wavenumbers
-
-from tests.conftest import read_case
 
 
 def verdict(name):

@@ -5,10 +5,9 @@ and the verdict and the solvers give the same answer for the same reason."""
 import numpy as np
 import pytest
 
+from tests.conftest import read_case
 from workbench import load_case, run_case
 from workbench.continuum.equation_type import point_ratio
-
-from tests.conftest import read_case
 
 #: the negative disk of the issue: Fyy = 1 - 1.05 exp(-r²/w²), negative for r < w √ln 1.05
 CENTRE, W = (0.3137, -1.3709), 0.045
