@@ -1,11 +1,11 @@
 """Benchmark: seconds per png figure, the first of a process and the later ones, per renderer.
 
 Each renderer (``[output.png] renderer``: pyvista for the fields and the packing, matplotlib
-for everything) draws the picture tests' cases (tests/outputs/test_pictures.py) in a fresh process, so
-the first figure pays what a run pays once (the plotting imports, VTK's shader compilation)
-and the later ones what each further figure costs. Printed per figure: wall seconds (what it
-cost on this machine, which is shared) and CPU seconds of the process. Also a packing of
-10⁵ grains drawn by the pyvista network figure.
+for everything) draws the picture tests' cases (tests/outputs/test_pictures.py) in a fresh
+process, so the first figure pays what a run pays once (the plotting imports, VTK's shader
+compilation) and the later ones what each further figure costs. Printed per figure: wall
+seconds and CPU seconds of the process (on a shared machine, CPU is the steadier figure).
+Also a packing of 10⁵ grains drawn by the pyvista network figure.
 
 Run: .venv/bin/python benchmarks/bench_figures.py
 """
