@@ -46,21 +46,9 @@ def _clean(obj):
     return obj
 
 
-def dumps(obj, indent: int = 2, level: int = 0) -> str:
-    """JSON text with objects indented and each list of plain values on one line.
-
-    Python's json indents only through its pure-Python encoder, about ten times slower than
-    the C one: on the verdict's maps (10⁴ numbers) that was most of a small run's report."""
-    inner = " " * (indent * (level + 1))
-    if isinstance(obj, dict) and obj:
-        items = (f"{inner}{json.dumps(k)}: {dumps(v, indent, level + 1)}"
-                 for k, v in obj.items())
-    elif isinstance(obj, list) and not _plain(obj):
-        items = (inner + dumps(v, indent, level + 1) for v in obj)
-    else:
-        return json.dumps(obj, allow_nan=False)
-    braces = "{}" if isinstance(obj, dict) else "[]"
-    return braces[0] + "\n" + ",\n".join(items) + "\n" + " " * (indent * level) + braces[1]
+def dumps(obj) -> str:
+    """JSON text of a cleaned report (:func:`_clean`): indented, and never the invalid NaN."""
+    return json.dumps(obj, indent=1, allow_nan=False, ensure_ascii=False)
 
 
 class JSONReporter(Reporter):

@@ -36,7 +36,7 @@ class VTUReporter(Reporter):
     description = "solution.vtu: psi, sigma_xx, sigma_yy, sigma_xy, Fxx, Fxy, Fyy (point data)"
 
     def write(self, result, outdir: Path, params) -> list[Path]:
-        from .vtu_file import write_vtu
+        import meshio
 
         data: dict[str, np.ndarray] = {}
         if result.solution is not None:
@@ -49,8 +49,10 @@ class VTUReporter(Reporter):
             pts, cells = _grid_mesh(result)
         if result.fabric is not None:
             data.update(result.fabric.evaluate(pts).components)
+        pts3 = np.column_stack([pts, np.zeros(len(pts))])
+        mesh = meshio.Mesh(pts3, cells, point_data=data)
         path = Path(outdir) / "solution.vtu"
-        return [atomic_write(path, lambda tmp: write_vtu(tmp, pts, cells, data))]
+        return [atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))]
 
 
 @hookimpl

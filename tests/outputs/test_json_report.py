@@ -1,5 +1,5 @@
-"""report.json's writer: the same JSON as the standard library's, lists on one line, and
-non-finite numbers as null (JSON has no NaN)."""
+"""report.json's writer: the standard library's JSON, and non-finite numbers as null (JSON
+has no NaN)."""
 
 from __future__ import annotations
 
@@ -11,18 +11,11 @@ import pytest
 from stressgeo_plugins.reporters.json_report import _clean, dumps
 
 
-def test_dumps_equals_the_standard_library_and_keeps_lists_on_one_line():
-    obj = {"a": 1, "b": {"c": [1.5, None, True, "x"], "d": {}, "e": []},
-           "maps": {"x": np.linspace(0, 1, 50).tolist(), "inside": [True, False] * 20},
-           "warnings": [{"stage": "solve", "text": "w"}, [1, 2]], "s": "é\n"}
+def test_dumps_is_the_standard_library_indented():
+    obj = {"a": 1, "b": {"c": [1.5, None, True, "x"], "d": {}, "e": []}, "s": "é\n"}
     text = dumps(obj)
     assert json.loads(text) == obj
-    lines = text.splitlines()
-    assert lines[0] == "{" and lines[-1] == "}"
-    assert '  "a": 1,' in lines
-    assert any(line.strip().startswith('"x": [0.0, ') and line.endswith("],")
-               for line in lines)                 # fifty numbers, one line
-    assert '      "stage": "solve",' in lines     # objects inside lists are indented
+    assert text == json.dumps(obj, indent=1, ensure_ascii=False)
 
 
 def test_non_finite_numbers_become_null_and_numpy_values_plain():
