@@ -7,8 +7,7 @@ import importlib.util
 import os
 from pathlib import Path
 
-from .problems import PROBLEMS
-from .study import (
+from .measure import (
     Row,
     compare_fronts,
     machine,
@@ -18,6 +17,7 @@ from .study import (
     verdict_line,
     write,
 )
+from .problems import PROBLEMS
 
 PEER_MODULES = {"ngsolve-hhj": "ngsolve", "skfem-argyris": "skfem"}
 

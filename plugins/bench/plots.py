@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .study import Row, pareto
+from .measure import Row, pareto
 
 COLOURS = {"mfem": "tab:blue", "ngsolve-hhj": "tab:orange", "skfem-argyris": "tab:green",
            "fd": "tab:gray"}

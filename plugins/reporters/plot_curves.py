@@ -10,30 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def loglog_figure(series: dict[str, tuple], xlabel: str, ylabel: str, title: str,
-                  width_in: float = 7.0):
-    """Curves y(x) on log-log axes, one per label: ``series[label] = (x, y)`` (non-positive or
-    non-finite points are dropped). Returns a matplotlib figure."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width_in, width_in * 0.68))
-    ax = fig.add_subplot()
-    for label, (x, y) in series.items():
-        x, y = np.asarray(x, float), np.asarray(y, float)
-        ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-        if ok.any():
-            order = np.argsort(x[ok])
-            ax.loglog(x[ok][order], y[ok][order], marker="o", ms=4, label=label)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=11)
-    ax.grid(True, which="both", alpha=0.3)
-    if ax.lines:
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
 def _power_fit(z: np.ndarray, v: np.ndarray, exponent: float | None):
     """Prefactor C of v = C z^exponent in the least-squares sense of log v."""
     ok = np.isfinite(v) & (v > 0)

@@ -452,16 +452,6 @@ def test_curves_from_numbers_other_stages_report(tmp_path):
     assert _pixels(tmp_path / "bands.png").std() > 12
 
 
-def test_loglog_helper_drops_points_a_log_axis_cannot_show():
-    from stressgeo_plugins.reporters.plot_curves import loglog_figure
-
-    fig = loglog_figure({"fd": ([1, 10, 100], [1e-1, 1e-2, 1e-3]),
-                         "mfem p=3": ([2, 20, 0], [1e-2, 0.0, 5.0])}, "seconds", "error", "t")
-    ax = fig.axes[0]
-    assert ax.get_xscale() == ax.get_yscale() == "log"
-    assert [len(line.get_xdata()) for line in ax.lines] == [3, 1]
-
-
 def test_mohr_coulomb_mobilised_friction_closed_form():
     """(σ1-σ2)/((σ1+σ2) sin φ), tan φ = μ: 1 on the envelope (theory.md §8)."""
     from types import SimpleNamespace

@@ -60,7 +60,7 @@ def test_bench_cli_tables_and_front(tmp_path):
 
 
 def test_front_verdict_names_where_mfem_is_behind():
-    from stressgeo_plugins.bench.study import front_verdict, verdict_line
+    from stressgeo_plugins.bench.measure import front_verdict, verdict_line
 
     def c(err, a, b):
         return {"sigma_error": err, "mfem": None if a is None else {"seconds": a},

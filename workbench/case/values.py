@@ -34,8 +34,9 @@ SINGULAR_CHANGE = 1e-2
 MAX_VALUE = 1e100
 
 
-def sample_points(domain: Domain) -> tuple[np.ndarray, np.ndarray]:
-    """Interior grid points and boundary points (piece ends included) of the domain."""
+def check_points(domain: Domain) -> tuple[np.ndarray, np.ndarray]:
+    """Where formulas are checked: interior grid points and boundary points (piece ends
+    included) of the domain."""
     from workbench.continuum.verdict import sample_points as grid
 
     inside, _ = grid(domain, INTERIOR_SAMPLES)

@@ -69,9 +69,6 @@ class Classification:
     verdict: str
     numbers: dict
 
-    def as_dict(self) -> dict:
-        return {"verdict": self.verdict, **self.numbers}
-
 
 #: maps are written only up to this many grid cells (report.json stays small)
 MAP_CELLS = 40_000

@@ -120,7 +120,7 @@ def checked_verdict(case: Case, fabric: FabricField, domain: Domain) -> Classifi
     from workbench.run.contract import calling, check_fabric_sample
 
     grid, _ = sample_points(domain, case.model.verdict.grid_points)
-    _, boundary = values.sample_points(domain)
+    _, boundary = values.check_points(domain)
     points = np.concatenate([grid, boundary])
     name = component("fabric", case.model.fabric.estimator)
     sample = calling(name, lambda: values.sample_fabric(fabric, points))

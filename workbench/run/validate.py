@@ -141,7 +141,7 @@ def _packing_size(case: Case, registry: Registry) -> None:
 
 
 def _sample_points(domain) -> tuple[np.ndarray, np.ndarray]:
-    inside, boundary = values.sample_points(domain)
+    inside, boundary = values.check_points(domain)
     return inside, np.concatenate([inside, boundary])
 
 

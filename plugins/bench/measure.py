@@ -1,4 +1,4 @@
-"""The benchmark study: every method over resolution (and order), one row per point with the
+"""The benchmark measurements: every method over resolution (and order), one row per point with the
 median of repeated timings, then the Pareto fronts, the observed orders and the comparison of
 the mfem front with NGSolve HHJ's. Written as CSV and JSON.
 
