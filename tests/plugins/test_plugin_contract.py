@@ -343,7 +343,6 @@ def test_a_run_imports_only_the_built_in_plugins_its_case_names(tmp_path):
                             "stressgeo_plugins.fabric.expression",
                             "stressgeo_plugins.meshing.domain_files",
                             "stressgeo_plugins.reporters.json_report",
-                            "stressgeo_plugins.reporters.vtu_file",
                             "stressgeo_plugins.reporters.vtu_report"]
     # and the whole set is still there for whoever asks for it
     r = default_registry()

@@ -301,7 +301,7 @@ def certify(fabric: FabricField, domain: Domain, *, tolerance: float = DEFINITE_
     """The type certificate of the fabric on the domain, and the per-sample ρ and type code
     on the verdict grid (for maps). ``sample`` / ``boundary_sample``: the fabric already
     evaluated at the grid (``verdict.sample_points``) and at ``boundary``."""
-    from workbench.continuum.verdict import sample_grid
+    from workbench.continuum.sampling import sample_grid
 
     xs, ys, inside_full = sample_grid(domain, samples)
     X, Y = np.meshgrid(xs, ys, indexing="ij")

@@ -25,6 +25,7 @@ import numpy as np
 from workbench.continuum.equation_type import DEFINITE_TOLERANCE, certify, type_reason
 from workbench.continuum.fabric import FabricField, FabricSample
 from workbench.continuum.prediction import largest_generalised_eigenvalue, predict
+from workbench.continuum.sampling import sample_grid, sample_points
 from workbench.geometry.domain import Domain
 
 __all__ = ["Classification", "classify", "definite_everywhere", "sample_points",
@@ -40,28 +41,6 @@ PREDICTION_WHY = (
     "composition Δ ∘ L_F with L_F ψ = F:∇∇ψ: where F is definite both factors are elliptic "
     "with a maximum principle, and by Liouville's theorem no bounded propagating mode exists, "
     "whatever the gradients of F. The type decides; the prediction does not")
-
-
-def sample_grid(domain: Domain, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cell centres xs (nx,), ys (ny,) of a uniform grid over the bounding box and the mask
-    (nx·ny,) of those inside Ω (ij order, x slowest)."""
-    x0, y0, x1, y1 = domain.bbox
-    hmax = max(x1 - x0, y1 - y0) / samples
-    nx, ny = max(int(round((x1 - x0) / hmax)), 2), max(int(round((y1 - y0) / hmax)), 2)
-    xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
-    ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-    return xs, ys, domain.contains(pts)
-
-
-def sample_points(domain: Domain, samples: int) -> tuple[np.ndarray, tuple[int, int]]:
-    """Cell centres of a uniform grid over the bounding box, kept where inside Ω (equal
-    weights, so counts are area fractions)."""
-    xs, ys, inside = sample_grid(domain, samples)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-    return pts[inside], (len(xs), len(ys))
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,13 @@ One table of kinds drives everything: the hook each kind is collected from, its 
 messages and its base class. An entry point that fails to import is reported and skipped, so
 every command keeps working; a hook implementation that matches no hook spec is an error.
 
-The built-in plugins (this distribution's entry points, each named ``<component>-<kind>``,
-e.g. ``fd-backend``) are imported when their component is first asked for: a run imports the
-plugins its case names, not all of them. Third-party entry points are imported at once, so
-their failures and name clashes show up front; a clash with a built-in's declared name is
-caught without importing the built-in. Whatever needs the whole set (``names``, ``all``,
-``entries``) imports the rest first.
+One loading policy for every distribution's entry points: an entry point named
+``<component>-<kind>`` (``fd-backend``, ``lammps-dump-source``) declares the one component its
+module provides, and is imported when that component is first asked for, so a run imports the
+plugins its case names; any other entry point is imported when the registry is built, so its
+failures and name clashes show at once. Declared names take part in the clash check before
+any import. Whatever needs the whole set (``names``, ``all``, ``entries``) imports the rest
+first.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from workbench.errors import PluginError
 from workbench.plugin import components, hookspecs
 
 ENTRY_POINT_GROUP = "stressgeo"
-#: the distribution whose entry points are imported on first use
+#: this distribution (its built-in entry points all declare their component by name)
 BUILTIN_DISTRIBUTION = "stressgeo"
 
 
@@ -192,10 +193,8 @@ def _distribution_label(dist: metadata.Distribution | None, seen: dict[int, str]
 
 
 def _declared(ep, dist: str) -> tuple[str, str] | None:
-    """(kind, name) a built-in entry point declares by its name ``<name>-<kind>``; None for
-    a third-party one or another name (imported at once)."""
-    if dist.split(" ")[0] != BUILTIN_DISTRIBUTION:
-        return None
+    """(kind, name) an entry point declares by its name ``<name>-<kind>`` (``fd-backend``),
+    whatever its distribution; None for any other name (imported at once)."""
     name, _, suffix = ep.name.rpartition("-")
     kind = KIND_OF_SUFFIX.get(suffix)
     return (kind, name) if kind and name else None

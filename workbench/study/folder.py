@@ -12,9 +12,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from workbench import __version__
 from workbench.errors import OutputError
 from workbench.services.outputs import atomic_write_text
+from workbench.version import __version__
 
 #: the manifest of a sweep folder
 MANIFEST = "sweep.json"
