@@ -158,3 +158,53 @@ def test_prune_keeps_the_most_recent(tmp_path, cache_in):
     d.prune(max_bytes=int(2.5 * 2**20))
     left = _entries(cache_in)
     assert len(left) == 2 and left[-1].name.startswith("0" * 63 + "3")
+
+
+def test_an_edited_core_module_misses_by_content(tmp_path, cache_in, monkeypatch):
+    """The colleague's stale slope: a stage cache written by older code. Every cached stage
+    keys on the bytes of the whole core (not a file's size and time): a core module that a
+    stage calls (here the contact network, which the packing stage never imports by name)
+    edited in place recomputes every stage; the same source again reads them all back."""
+    code_fingerprint = cache_mod.code_fingerprint
+    code_fingerprint.cache_clear()
+    first = _run(tmp_path)
+    assert "reused_stages" not in first.extra
+    stage_cache.clear(disk=False)                  # a new process...
+    code_fingerprint.cache_clear()
+    again = _run(tmp_path)                         # ... with the same code: all read back
+    assert again.extra["cached_on_disk"] == ["packing", "fabric", "verdict", "fabric summary"]
+
+    real = cache_mod._source_digest
+    network = Path(sys.modules["workbench.grains.network"].__file__)
+
+    def edited(path):   # network.py's bytes changed, its size and mtime not
+        return real(path) + ("-edited" if path == network else "")
+
+    monkeypatch.setattr(cache_mod, "_source_digest", edited)
+    stage_cache.clear(disk=False)                  # a new process with edited code
+    code_fingerprint.cache_clear()
+    edited_run = _run(tmp_path)
+    assert "reused_stages" not in edited_run.extra   # nothing served from older code
+    assert len(_entries(cache_in)) == 8
+    stage_cache.clear(disk=False)                  # the edited code again: read back
+    code_fingerprint.cache_clear()
+    assert _run(tmp_path).extra["cached_on_disk"] == ["packing", "fabric", "verdict",
+                                                      "fabric summary"]
+    code_fingerprint.cache_clear()
+
+
+def test_a_plugin_component_keys_on_its_package(tmp_path, cache_in, monkeypatch):
+    """An edited helper of a component (a sibling module of its package, as the contact
+    fabric imports the loop fabric's) misses too; the packing source's stage still hits."""
+    cache_mod.code_fingerprint.cache_clear()
+    _run(tmp_path)
+    stage_cache.clear(disk=False)
+    real = cache_mod._source_digest
+
+    def edited(path):
+        return real(path) + ("-edited" if path.name == "contact.py" else "")
+
+    monkeypatch.setattr(cache_mod, "_source_digest", edited)
+    cache_mod.code_fingerprint.cache_clear()
+    assert _run(tmp_path).extra["cached_on_disk"] == ["packing"]
+    cache_mod.code_fingerprint.cache_clear()

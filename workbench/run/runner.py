@@ -58,8 +58,10 @@ class Runner:
         self._fabric = self._verdict = None
 
     def _versions(self, kinds: tuple[str, ...]) -> tuple:
-        """What computes a cached stage: the core's code, and the distribution (name,
-        version) and module of the components of those kinds the case names."""
+        """What computes a cached stage: the whole core's source (every stage calls core
+        modules beyond its own: forces, network, verdict...), and the distribution (name,
+        version) and source of the components of those kinds the case names: the module
+        and the package it sits in (its helpers: the contact fabric imports the loop's)."""
         m = self.case.model
         names = {"packing": m.packing.source if m.packing else None,
                  "fabric": m.fabric.estimator}
@@ -67,8 +69,9 @@ class Runner:
         for kind, name in ((k, names[k]) for k in kinds):
             entry = self.registry.entry(kind, name) if name else None
             if entry is not None:
+                module = entry.component.__module__
                 out.append([kind, name, entry.distribution,
-                            code_fingerprint(entry.component.__module__)])
+                            code_fingerprint(module, module.rpartition(".")[0] or module)])
         return tuple(out)
 
     def cached(self, stage: str, sections: tuple[str, ...], make,

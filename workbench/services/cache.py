@@ -19,6 +19,7 @@ the process cache only. The directory is pruned, oldest first, to ``STRESSGEO_CA
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 import os
 import pickle
@@ -60,22 +61,40 @@ def _canonical(value: Any, base: Path) -> Any:
     return value
 
 
+def _source_files(name: str) -> list[tuple[str, Path]]:
+    """The .py files of the package or module ``name`` (imported, or only importable), each
+    with its path inside the package; [] when it cannot be found."""
+    mod = sys.modules.get(name)
+    if mod is not None:
+        dirs, origin = getattr(mod, "__path__", None), getattr(mod, "__file__", None)
+    else:
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError):
+            spec = None
+        dirs = spec.submodule_search_locations if spec else None
+        origin = spec.origin if spec else None
+    if dirs:
+        return sorted((str(p.relative_to(d)), p) for d in dirs for p in Path(d).rglob("*.py"))
+    return [(Path(origin).name, Path(origin))] if origin and origin.endswith(".py") else []
+
+
+def _source_digest(path: Path) -> str:
+    return _file_digest(path)
+
+
 @lru_cache(maxsize=64)
 def code_fingerprint(*modules: str) -> str:
-    """A hash of the source files (path, size, modification time) of the packages or modules
-    named, e.g. the core and a plugin's module: editing any of them changes every key."""
+    """A hash of the source (each file's name and bytes) of the packages or modules named,
+    e.g. the whole core and a plugin's package: editing any file of them changes every key
+    (by content: an edit that keeps a file's size and modification time misses too, and a
+    touched or copied file still hits). The whole core takes a few milliseconds, once per
+    process (``code_fingerprint.cache_clear()`` after editing the code in a live process)."""
     h = hashlib.sha256()
     for name in modules:
-        mod = sys.modules.get(name)
-        f = getattr(mod, "__file__", None)
-        if not f:
-            h.update(name.encode())
-            continue
-        root = Path(f).parent if Path(f).name == "__init__.py" else Path(f)
-        files = sorted(root.rglob("*.py")) if root.is_dir() else [root]
-        for p in files:
-            st = p.stat()
-            h.update(f"{p}:{st.st_size}:{st.st_mtime_ns}\n".encode())
+        h.update(f"{name}\n".encode())
+        for rel, path in _source_files(name):
+            h.update(f"{rel}:{_source_digest(path)}\n".encode())
     return h.hexdigest()
 
 
