@@ -421,3 +421,20 @@ def test_pool_workers_use_one_blas_thread():
             "info = [i for i in threadpool_info() if i['user_api'] == 'blas']; "
             "assert info and all(i['num_threads'] == 1 for i in info), info")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_rerun_after_a_code_change_runs_again(tmp_path, monkeypatch):
+    """A stored case result of older code is never reused: its record's hash covers the
+    source of the core and of the built-in plugins, by content."""
+    from workbench.services import cache as cache_mod
+
+    sweep = mms_sweep([0.1], [0.1, 0.2])
+    cache_mod.code_fingerprint.cache_clear()
+    assert not run_sweep(sweep, out=tmp_path, workers=1, summary=False)["reused"].any()
+    real = cache_mod._source_digest
+    monkeypatch.setattr(cache_mod, "_source_digest",   # one core module's bytes edited
+                        lambda p: real(p) + ("-edited" if p.name == "uncertainty.py" else ""))
+    cache_mod.code_fingerprint.cache_clear()
+    assert not run_sweep(sweep, out=tmp_path, workers=1, summary=False)["reused"].any()
+    assert run_sweep(sweep, out=tmp_path, workers=1, summary=False)["reused"].all()
+    cache_mod.code_fingerprint.cache_clear()

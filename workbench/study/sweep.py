@@ -32,7 +32,7 @@ from workbench.case.loader import load_case
 from workbench.case.messages import render
 from workbench.case.schema import Section
 from workbench.errors import CaseError, StressgeoError
-from workbench.services.cache import content_key
+from workbench.services.cache import code_fingerprint, content_key
 from workbench.version import __version__
 
 
@@ -224,8 +224,10 @@ def _expand(axes: dict[str, list], mode: str, src: str) -> list[dict[str, Any]]:
 
 
 def input_hash(raw: dict, base_dir: Path) -> str:
-    """The hash a stored result must match to be reused (case content, files by bytes)."""
-    return content_key(f"sweep-case {__version__}", raw, base_dir=base_dir)
+    """The hash a stored result must match to be reused (case content, files by bytes, and
+    the source of the core and the built-in plugins: a record of older code is re-run)."""
+    return content_key(f"sweep-case {__version__}", raw, base_dir=base_dir,
+                       versions=(code_fingerprint("workbench", "stressgeo_plugins"),))
 
 
 def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
