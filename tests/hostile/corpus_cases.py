@@ -108,9 +108,10 @@ TYPED = [  # (section text to add or replace, fragment)
     ("[verdict]\ncoarse_graining_scale = -1.0", "[verdict] coarse_graining_scale"),
     ("[verdict.saint_venant]\nperiods = 1", "[verdict.saint_venant] periods"),
     ("[verdict.saint_venant]\nperiods = 5000", "[verdict.saint_venant] periods"),
-    ("[verdict.saint_venant]\nperiods = 1000", "the wavelength 0.001 is 0.004 h with h = 0.25"),
-    ("[verdict.saint_venant]\nperiods = 2", "the wavelength 0.5 is 2 h with h = 0.25; the "
-     "solve resolves at least 4 h per wavelength (use h <= 0.125)"),
+    ("[verdict.saint_venant]\nperiods = 1000", "periods = 1000 make the wavelength 0.001, "
+     "below 4 mesh sizes"),
+    ("[verdict.saint_venant]\nperiods = 2", "periods = 2 make the wavelength 0.5, below 4 "
+     "mesh sizes (0.25 each"),
     ("[verdict.saint_venant]\npressure = -1.0", "[verdict.saint_venant] pressure"),
     ("[verdict.saint_venant]\nside = \"middle\"", "[verdict.saint_venant] side"),
     ("[verdict.point_load]\nwidth = 0.0", "[verdict.point_load] width"),

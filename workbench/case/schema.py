@@ -209,11 +209,6 @@ class PointLoadSpec(ProbeSpec):
     on: list[Medium] | None = None
 
 
-#: mesh sizes per loaded wavelength a Saint-Venant test's continuum solve needs at least (a
-#: floor against the unresolved; how fine the decay fit needs is the test's own question)
-MIN_POINTS_PER_WAVELENGTH = 4
-
-
 class SaintVenantSpec(Section):
     """The Saint-Venant decay test (docs/theory.md §6): a periodic pressure over one side."""
 
@@ -387,26 +382,5 @@ class CaseModel(Section):
                 problem = probe_misfit(spec, self.domain.bounds, f"[verdict.{name}]")
                 if problem:
                     raise ValueError(problem)
-            if name == "saint_venant" and self.domain.shape == "rectangle":
-                self._check_wavelength(spec)
-
-    def _check_wavelength(self, spec: SaintVenantSpec) -> None:
-        """The continuum solve resolves the loaded wavelength (side / periods) with at least
-        MIN_POINTS_PER_WAVELENGTH mesh sizes h: an unresolved one decays numerically, not as
-        the equation says (a definite fabric read as hyperbolic)."""
-        h = (self.solver.plugin_keys.get("h") if self.solver is not None else None)
-        if not isinstance(h, int | float) or isinstance(h, bool) or not h > 0 or \
-                (spec.on is not None and "continuum" not in spec.on):
-            return
-        x0, y0, x1, y1 = self.domain.bounds
-        side = (x1 - x0) if spec.side in ("top", "bottom") else (y1 - y0)
-        wavelength = side / spec.periods
-        most = int(side / (MIN_POINTS_PER_WAVELENGTH * h))
-        if wavelength < MIN_POINTS_PER_WAVELENGTH * h:
-            raise ValueError(f"[verdict.saint_venant] periods = {spec.periods}: the wavelength "
-                             f"{wavelength:.4g} is {wavelength / h:.3g} h with h = {h:g}; the "
-                             f"solve resolves at least {MIN_POINTS_PER_WAVELENGTH} h per "
-                             "wavelength (use " + (f"periods <= {most} or " if most >= 2 else "")
-                             + f"h <= {wavelength / MIN_POINTS_PER_WAVELENGTH:.4g})")
 
 
