@@ -30,6 +30,22 @@ TITLE_PX, BAR_PX, GAP = 34, 86, 6
 LOADED, OUTLINE = "#222222", "#555555"
 
 
+def parallel_camera(p, bbox, map_w: float, map_h: float, h: float, bottom: float) -> None:
+    """A flat view of bbox filling a map of map_w × map_h pixels in a panel h pixels high,
+    with TITLE_PX above the map and ``bottom`` pixels below it."""
+    x0, y0, x1, y1 = bbox
+    s = max((x1 - x0) / map_w, (y1 - y0) / map_h)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    fy = cy + s * (TITLE_PX - bottom) / 2
+    cam = p.camera
+    cam.parallel_projection = True
+    cam.focal_point = (cx, fy, 0.0)
+    cam.position = (cx, fy, 10.0 * max(x1 - x0, y1 - y0))
+    cam.up = (0.0, 1.0, 0.0)
+    cam.parallel_scale = s * h / 2
+    p.renderer.ResetCameraClippingRange()
+
+
 @dataclass
 class Figure:
     """A rendered figure: its image and what each panel drew (the numbers tests read)."""
@@ -107,17 +123,7 @@ class Painter:
         add_text(p, self.cv.font, title, position, min(size or 11, fit), (self.pw, self.ph))
 
     def flat_camera(self, p) -> None:
-        x0, y0, x1, y1 = self.bbox
-        s = max((x1 - x0) / (self.pw - 2 * GAP), (y1 - y0) / self.map_h)
-        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-        fy = cy + s * (TITLE_PX - BAR_PX) / 2
-        cam = p.camera
-        cam.parallel_projection = True
-        cam.focal_point = (cx, fy, 0.0)
-        cam.position = (cx, fy, 10.0 * max(x1 - x0, y1 - y0))
-        cam.up = (0.0, 1.0, 0.0)
-        cam.parallel_scale = s * self.ph / 2
-        p.renderer.ResetCameraClippingRange()
+        parallel_camera(p, self.bbox, self.pw - 2 * GAP, self.map_h, self.ph, BAR_PX)
 
     # -- panels ---------------------------------------------------------------------------
     def field(self, surface, name: str, values: np.ndarray, scale: Scale, label: str,

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import pv_cells
 from .plot_grains import RATTLER_COLOUR, WALL_COLOUR, _contact_forces, _network
-from .pv_figures import BAR_PX, TITLE_PX, Figure, _polylines, add_text
+from .pv_figures import BAR_PX, TITLE_PX, Figure, _polylines, add_text, parallel_camera
 
 GRAIN_COLOUR = "#f2e6cf"
 
@@ -117,23 +117,9 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     add_text(p, cv.font, key, (int(w * 0.04), 4), 8)
     add_text(p, cv.font, f"{result.case.name}: contact network ({net.N_RG} force-bearing "
              f"grains, {net.N_C} contacts, {net.N_L} loops)", "upper_edge", 12, (w, h))
-    _camera(p, (x0, y0, x1, y1), map_w, map_h, h, bottom)
+    parallel_camera(p, (x0, y0, x1, y1), map_w, map_h, h, bottom)
     drawn["key"] = key
     return Figure(cv.image()[..., :3], [drawn])
-
-
-def _camera(p, bbox, map_w, map_h, h, bottom) -> None:
-    x0, y0, x1, y1 = bbox
-    s = max((x1 - x0) / map_w, (y1 - y0) / map_h)
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    fy = cy + s * (TITLE_PX - bottom) / 2
-    cam = p.camera
-    cam.parallel_projection = True
-    cam.focal_point = (cx, fy, 0.0)
-    cam.position = (cx, fy, 10.0 * max(x1 - x0, y1 - y0))
-    cam.up = (0.0, 1.0, 0.0)
-    cam.parallel_scale = s * h / 2
-    p.renderer.ResetCameraClippingRange()
 
 
 def _wall_line(wall, bbox) -> np.ndarray:

@@ -72,15 +72,16 @@ def estimate_unknowns(backend, domain, params) -> int:
     return int(min(order**2 * estimate_triangles(domain, h), 1e18))
 
 
-def check_solve_size(unknowns: int, limit: int, file: str) -> None:
-    """Refuse a solve beyond max_unknowns or the available memory, with the numbers."""
+def check_solve_size(unknowns: int, limit: int, file: str, what: str = "the solve",
+                     advice: str = "use a coarser h (or raise max_unknowns)") -> None:
+    """Refuse a solve (``what``) beyond max_unknowns or the available memory, with the
+    numbers."""
     if unknowns > limit:
-        raise SizeError(f"{file}: [solver] the solve would have about {unknowns:.3g} unknowns, "
-                        f"more than max_unknowns = {limit:.3g}; use a coarser h (or raise "
-                        "max_unknowns)")
+        raise SizeError(f"{file}: [solver] {what} would have about {unknowns:.3g} unknowns, "
+                        f"more than max_unknowns = {limit:.3g}; {advice}")
     need, have = unknowns * BYTES_PER_UNKNOWN, available_memory()
     if need > have:
-        raise SizeError(f"{file}: [solver] the solve would need about {_gib(need)} of memory "
+        raise SizeError(f"{file}: [solver] {what} would need about {_gib(need)} of memory "
                         f"({unknowns:.3g} unknowns), more than the {_gib(have)} available; "
                         "use a coarser h")
 
@@ -121,14 +122,8 @@ def check_step_size(unknowns: int, what: str) -> None:
     if limit is None:
         return
     most, file = limit
-    if unknowns > most:
-        raise SizeError(f"{file}: [solver] {what} would have about {unknowns:.3g} unknowns, "
-                        f"more than max_unknowns = {most:.3g}; ask for less (a larger "
-                        "target_error, a coarser h) or raise max_unknowns")
-    need, have = unknowns * BYTES_PER_UNKNOWN, available_memory()
-    if need > have:
-        raise SizeError(f"{file}: [solver] {what} would need about {_gib(need)} of memory, "
-                        f"more than the {_gib(have)} available")
+    check_solve_size(unknowns, most, file, what, "ask for less (a larger target_error, a "
+                     "coarser h) or raise max_unknowns")
 
 
 #: (seconds, case file) of the meshing time limit of the run in progress
