@@ -81,3 +81,33 @@ def test_richardson_backend_beats_its_base_on_the_fine_grid(tmp_path):
     assert fine.ok, fine.error
     assert res.errors["psi_l2_rel"] == pytest.approx(fine.errors["psi_l2_rel"], rel=1e-9)
     assert res.errors["sigma_l2_rel"] < fine.errors["sigma_l2_rel"] / 3
+
+
+def test_csv_reporter_writes_the_sample_mesh(tmp_path):
+    raw = tomllib.loads((EXAMPLE / "example.toml").read_text())
+    raw["output"] = {"dir": str(tmp_path), "formats": ["json", "csv"]}
+    res = run_case(load_case(raw), out=tmp_path)
+    assert res.ok, res.error
+    table = np.loadtxt(tmp_path / "stress.csv", delimiter=",", skiprows=1)
+    m = res.solution.sample_mesh()
+    np.testing.assert_array_equal(table[:, :2], m.points[:, :2])
+    np.testing.assert_array_equal(table[:, 2], m.psi)
+    np.testing.assert_array_equal(table[:, 3:], m.stress)
+    # the uniform stress of the case, exactly
+    np.testing.assert_allclose(table[:, 3:], np.tile([0.5, 1.0, 0.0], (len(table), 1)),
+                               atol=1e-9)
+    listed = json.loads((tmp_path / "report.json").read_text())["files"]
+    assert "stress.csv" in listed
+
+
+def test_outline_reader_gives_the_polygon_and_names_a_bad_line(tmp_path):
+    case = {"domain": {"shape": "file", "file": str(EXAMPLE / "square.outline")},
+            "fabric": {"estimator": "principal", "major": 1.0, "minor": 0.5}}
+    dom = load_case(case).domain()
+    assert dom.shape == "polygon" and dom.parts == ["edge0", "edge1", "edge2", "edge3"]
+    assert dom.bbox == (0.0, 0.0, 1.0, 1.0)
+    bad = tmp_path / "bad.outline"
+    bad.write_text("0 0\n1 0\n1 one\n")
+    case["domain"]["file"] = str(bad)
+    with pytest.raises(CaseError, match=r"bad.outline: line 3: expected two numbers"):
+        load_case(case).domain()
