@@ -186,12 +186,7 @@ class Behaviour:
             check["peak_difference"] = _max_rel(check["measured"]["peak"], check[key]["peak"])
         self._resolved(check, difference, bound)
         numbers = probes.analyse_profiles(a, z, P, g, anisotropy=self.F["mean_anisotropy"])
-        if check["unresolved"]:
-            numbers["indicates"] = None
-            numbers["label"] = f"unresolved solve: no behaviour label ({check['why']})"
-        check.update(indicates=numbers["indicates"], label=numbers["label"],
-                     seconds=round(time.perf_counter() - t0, 3), numbers=numbers)
-        return check
+        return _labelled(check, numbers, t0)
 
     def saint_venant_check(self, g) -> dict:
         t0 = time.perf_counter()
@@ -219,12 +214,7 @@ class Behaviour:
         difference = None if ratio is None or not has_ref else \
             max(abs(ratio - 1), numbers["amplitude_difference"] or 0.0)
         self._resolved(check, difference, bound)
-        if check["unresolved"]:
-            numbers["indicates"] = None
-            numbers["label"] = f"unresolved solve: no behaviour label ({check['why']})"
-        check.update(indicates=numbers["indicates"], label=numbers["label"],
-                     seconds=round(time.perf_counter() - t0, 3), numbers=numbers)
-        return check
+        return _labelled(check, numbers, t0)
 
     @staticmethod
     def _side_reach(g, FL) -> float:
@@ -341,6 +331,17 @@ def solve_checks(checks: list[dict]) -> dict | None:
         out[name] = entry
     out["resolved"] = all(c["resolved"] for c in checks)
     return out
+
+
+def _labelled(check: dict, numbers: dict, t0: float) -> dict:
+    """The check with its label: none for an unresolved solve (only a resolved,
+    reference-checked solve is read as behaviour), and its seconds."""
+    if check["unresolved"]:
+        numbers["indicates"] = None
+        numbers["label"] = f"unresolved solve: no behaviour label ({check['why']})"
+    check.update(indicates=numbers["indicates"], label=numbers["label"],
+                 seconds=round(time.perf_counter() - t0, 3), numbers=numbers)
+    return check
 
 
 def grain_answer(grains: list[dict], checks: list[dict]) -> dict | None:
