@@ -131,13 +131,9 @@ class Runner:
         case = self.case
         result = RunResult(case=case, domain=None)
         result.stages.update(self._before)
-        outdir = case.output_dir(out)
-        if write:
-            try:
-                check_output_dir(outdir, "--out" if out is not None else "[output] dir")
-            except StressgeoError as exc:
-                result.fail(exc, "output")
-                return result  # nowhere to write a report: the error alone says why
+        outdir = self._output_dir(result, out) if write else None
+        if write and outdir is None:
+            return result  # nowhere to write a report: the error alone says why
         try:
             with reuse(self._record) if self.cache else nullcontext():
                 self._run(result)
@@ -147,9 +143,20 @@ class Runner:
             result.extra["reused_stages"] = list(dict.fromkeys(self.reused))   # once each
         if self.from_disk:
             result.extra["cached_on_disk"] = list(dict.fromkeys(self.from_disk))
-        if write:
+        if outdir is not None:
             self.write_reports(result, outdir)
         return result
+
+    def _output_dir(self, result: RunResult, out: str | Path | None) -> Path | None:
+        """The run's output folder, or None (and the result failed) when it cannot take the
+        run's files."""
+        outdir = self.case.output_dir(out)
+        try:
+            check_output_dir(outdir, "--out" if out is not None else "[output] dir")
+        except StressgeoError as exc:
+            result.fail(exc, "output")
+            return None
+        return outdir
 
     def failed(self, exc: BaseException, stage: str, out: str | Path | None,
                write: bool) -> RunResult:
@@ -157,13 +164,8 @@ class Runner:
         case was validated), with its report.json when the run writes files."""
         result = RunResult(case=self.case, domain=None)
         result.fail(exc, stage)
-        if write:
-            outdir = self.case.output_dir(out)
-            try:
-                check_output_dir(outdir, "--out" if out is not None else "[output] dir")
-            except StressgeoError as err:
-                result.fail(err, "output")
-                return result
+        outdir = self._output_dir(result, out) if write else None
+        if outdir is not None:
             self.write_reports(result, outdir)
         return result
 
