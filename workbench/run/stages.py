@@ -197,21 +197,22 @@ def problem_parts(loads: CaseLoads, domain: Domain, fabric: FabricField) -> tupl
     return loads.rhs(fabric, exact), exact
 
 
-def solve(case: Case, registry: Registry, problem: Problem) -> Solution:
-    """The continuum solution by the case's backend (holes handled by superposition)."""
+def solve(case: Case, registry: Registry, problem: Problem, params=None) -> Solution:
+    """The continuum solution by the case's backend (holes handled by superposition), with
+    the case's [solver] parameters or ``params`` (a behaviour test's finer re-solve), under
+    the meshing time and size limits and checked at the contract."""
     from workbench.continuum.holes import solve_with_holes
+    from workbench.run.contract import calling, check_solution
     from workbench.services.sizes import mesh_time_limit, solve_size_limit
 
-    backend = registry.get("backend", case.model.solver.backend)()
     solver = case.model.solver
-    from workbench.run.contract import calling, check_solution
-
+    backend = registry.get("backend", solver.backend)()
+    params = params or case.params["solver"]
     name = component("backend", solver.backend)
     with mesh_time_limit(solver.mesh_time_limit, case.file), \
             solve_size_limit(solver.max_unknowns, case.file):
         try:
-            solution = calling(name, lambda: solve_with_holes(backend, problem,
-                                                              case.params["solver"]))
+            solution = calling(name, lambda: solve_with_holes(backend, problem, params))
         except CaseError as exc:
             if exc.file is not None:
                 raise
@@ -225,17 +226,12 @@ def behaviour_media(case: Case, registry: Registry, domain, fabric: FabricField,
     """The continuum solve and the grains' force solve, as the callbacks the behaviour
     tests take (continuum/behaviour.py): each solves the tests' own loads."""
     from workbench.continuum.behaviour import Media
-    from workbench.continuum.holes import solve_with_holes
     from workbench.continuum.problem import Problem
-    from workbench.services.sizes import mesh_time_limit
 
     media = Media()
     if case.model.solver is not None:
         def solve_stress(boundary, params=None):
-            backend = registry.get("backend", case.model.solver.backend)()
-            with mesh_time_limit(case.model.solver.mesh_time_limit, case.file):
-                return solve_with_holes(backend, Problem(domain, fabric, boundary),
-                                        params or case.params["solver"])
+            return solve(case, registry, Problem(domain, fabric, boundary), params)
 
         media.solve, media.params = solve_stress, case.params["solver"]
     if case.model.packing is not None:
