@@ -7,7 +7,8 @@ Construction.
 1. Geometry (the standard soft-disk jamming protocol of O'Hern et al. 2003): bidisperse disks
    (half of them ``ratio`` times larger, mean diameter 1) at random positions in a box with
    four walls, at nominal area fraction ``phi`` above jamming; the harmonic overlap energy
-   ½ Σ (r_i + r_j - d_ij)²₊ (walls alike) is minimised (L-BFGS on a Verlet list). Overlapping
+   ½ Σ (r_i + r_j - d_ij)²₊ (walls alike) is minimised (FIRE on a Verlet list, see
+   :mod:`._jamming`: the same configuration bit for bit on every machine). Overlapping
    pairs are the contacts (overlaps are about 1 % of a diameter; the grains are then taken
    as rigid, contact points in the middle of the overlap, normals along the branch).
 2. Forces (a rigid frictional packing's static state): the case's stress is applied through
@@ -30,11 +31,10 @@ The packing carries these forces (like a DEM result), so [discrete] uses them ("
 What the forces are: an admissible-state generator, not a physical force state. Among the
 many force states that balance every grain inside the Coulomb cone the LP picks one vertex by
 its random costs; a DEM's forces (elastic contacts, a loading history) are another member of
-the same set. The vertex is fixed by the seed on a given machine and scipy build (two runs
-give the same numbers to the last digit), but the jamming minimisation's trajectory and
-HiGHS's vertex can differ between builds and CPUs, so a single packing's numbers are not
-portable: results.md states the dense cases as seed ensembles with standard errors and
-takes its findings from the stored DEM packings.
+the same set. For generic costs the LP's optimum is unique, so the vertex does not depend on
+the solver's path: the dual simplex and the interior-point method land on the same support
+and the same forces to 1e-8 (tested). With the machine-independent jamming, a seed gives the
+same packing and forces on every machine (tested under other BLAS kernels and SIMD levels).
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ from workbench.errors import PackingError
 from workbench.grains.boundary_contacts import uniform_tractions, wall_boundary
 from workbench.grains.network import build_network
 from workbench.grains.packing import Packing, Wall
+
+from ._jamming import jam, norms, overlaps, pairs_within
 
 #: thinning weights: ε of 1/(f_n + ε) as a fraction of the mean f_n, and the extra weight of
 #: a contact on the cone's edge (one force component: it adds 1 to z above 3, see below)
@@ -110,47 +112,17 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _overlaps(x, r, cutoff):
-    from scipy.spatial import cKDTree  # loaded only when a case uses this source
-
-    p = cKDTree(x).query_pairs(cutoff, output_type="ndarray")
-    dv = x[p[:, 1]] - x[p[:, 0]]
-    dist = np.hypot(dv[:, 0], dv[:, 1])
-    return p, dv, dist, r[p[:, 0]] + r[p[:, 1]] - dist
-
-
-def jam(n: int, L: np.ndarray, r: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Positions of a jammed configuration: minimise the harmonic overlap energy (with the
-    walls at 0 and L) from random positions (neighbours found afresh at every evaluation:
-    grains travel several diameters on the way)."""
-    from scipy.optimize import minimize
-
-    x = rng.random((n, 2)) * L
-    rmax = float(r.max())
-
-    def energy(flat):
-        y = flat.reshape(-1, 2)
-        p, dv, dist, ov = _overlaps(y, r, 2 * rmax)
-        ov = np.maximum(ov, 0.0)
-        u = dv / np.maximum(dist, 1e-12)[:, None] * ov[:, None]
-        g = np.zeros_like(y)
-        for d in range(2):
-            g[:, d] = np.bincount(p[:, 0], u[:, d], n) - np.bincount(p[:, 1], u[:, d], n)
-        lo = np.maximum(r[:, None] - y, 0.0)
-        hi = np.maximum(r[:, None] - (L - y), 0.0)
-        g += hi - lo
-        return 0.5 * ((ov ** 2).sum() + (lo ** 2).sum() + (hi ** 2).sum()), g.ravel()
-
-    res = minimize(energy, x.ravel(), jac=True, method="L-BFGS-B",
-                   options={"maxiter": 20000, "gtol": 1e-9, "ftol": 1e-14, "maxcor": 20})
-    return res.x.reshape(-1, 2)
+def _overlapping(x, r):
+    """Overlapping pairs (sorted), their branch vectors, distances and overlaps."""
+    p = pairs_within(x, 2 * float(r.max()))
+    dv, dist, ov = overlaps(x, r, p)
+    keep = ov > 0
+    return p[keep], dv[keep], dist[keep], ov[keep]
 
 
 def _geometric_packing(x, r, L, mu):
     """All overlapping pairs and wall contacts as a Packing (no forces)."""
-    p, dv, dist, ov = _overlaps(x, r, 2 * float(r.max()))
-    keep = ov > 0
-    p, dv, dist, ov = p[keep], dv[keep], dist[keep], ov[keep]
+    p, dv, dist, ov = _overlapping(x, r)
     n = dv / dist[:, None]
     cp = x[p[:, 0]] + (r[p[:, 0]] - 0.5 * ov)[:, None] * n
     walls = (Wall("bottom", (0.0, 0.0), (0.0, 1.0)), Wall("top", (0.0, float(L[1])), (0.0, -1.0)),
@@ -158,7 +130,7 @@ def _geometric_packing(x, r, L, mu):
     ij, pts, nrm = [p], [cp], [n]
     for k, w in enumerate(walls):
         nin = np.array(w.normal)
-        d = (x - np.array(w.point)) @ nin
+        d = (x[:, 0] - w.point[0]) * nin[0] + (x[:, 1] - w.point[1]) * nin[1]
         g = np.nonzero(d < r)[0]
         ij.append(np.stack([g, np.full(len(g), -1 - k)], 1))
         pts.append(x[g] - d[g, None] * nin)
@@ -169,7 +141,8 @@ def _geometric_packing(x, r, L, mu):
                    provenance={"file": "dense"})
 
 
-def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generator):
+def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generator,
+                     method: str):
     """Thin a vertex (a, b per contact, rows of ``y``) towards the fewest force-bearing
     contacts: reweighted L1 on the normal forces (each round minimises Σ w_c f_n,c over the
     contacts still carrying force, w_c = 1/(f_n,c + ε)), a standard heuristic for the
@@ -187,7 +160,7 @@ def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generato
         sliding = (y[on] > 1e-9 * fn.max()).sum(1) == 1
         w = (1.0 + SLIDE * sliding) / (fn[on] + EPS * fn[on].mean())
         res = linprog(np.repeat(w, 2) * rng.uniform(0.9, 1.1, len(cols)), A_eq=A[:, cols],
-                      b_eq=rhs, bounds=(0, None), method="highs")
+                      b_eq=rhs, bounds=(0, None), method=method)
         if res.status != 0:
             break
         y = np.zeros_like(y)
@@ -202,7 +175,7 @@ def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generato
 
 
 def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
-                      seed: int, sparsify: int = 0):
+                      seed: int, sparsify: int = 0, method: str = "highs-ipm"):
     """A vertex of {equilibrated forces in the Coulomb cone, walls loaded by windows}, thinned
     for ``sparsify`` rounds towards the fewest contacts: the (grain-grain, wall) contact masks
     that carry force and the forces on the first grain."""
@@ -219,14 +192,14 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
     gl[system] = np.arange(int(system.sum()))
     ns, m, K = int(system.sum()), net.N_C, len(bnd)
     i, j = net.pairs[:, 0], net.pairs[:, 1]
-    lb = float(np.hypot(*net.branch.T).mean())
+    lb = float(norms(net.branch).mean())
     win = fm._windows(bnd, window)
     nw = int(win.max()) + 1
     rb = c[bnd.grain] + bnd.arm
     cnt = np.bincount(win, minlength=nw)
     lev = rb - np.stack([np.bincount(win, rb[:, d], nw) / cnt for d in range(2)], 1)[win]
     nn = net.normals
-    nb = bnd.normal / np.hypot(*bnd.normal.T)[:, None]
+    nb = bnd.normal / norms(bnd.normal)[:, None]
     tw = np.stack([-nb[:, 1], nb[:, 0]], 1)                         # along the wall
     ai, aj = net.contact_points - c[i], net.contact_points - c[j]
     rows, cols, vals = [], [], []
@@ -259,12 +232,12 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
                                         * np.einsum("kd,kd->k", bnd.load, tw), nw) / lb
     rng = np.random.default_rng(seed)
     res = linprog(rng.uniform(0.5, 1.5, A.shape[1]), A_eq=A, b_eq=rhs, bounds=(0, None),
-                  method="highs")
+                  method=method)
     if res.status != 0:
         raise PackingError(f"dense: no compressive force state within the Coulomb cone (μ = "
                            f"{mu}) carries this load on this packing ({res.message}); raise "
                            "mu or make the load less deviatoric")
-    y = _fewest_contacts(A, rhs, res.x.reshape(-1, 2), sparsify, rng)
+    y = _fewest_contacts(A, rhs, res.x.reshape(-1, 2), sparsify, rng, method)
     tol = 1e-9 * float(y.max())
     big = (y > tol) & (y > 0)
     y = np.where(big, y, 0.0)
@@ -278,8 +251,8 @@ def admissible_forces(packing: Packing, tractions: dict, mu: float, window: int,
     return net, bnd, big[:m].any(1), big[m:].any(1), fg, fw, mobilised
 
 
-def make_dense(p: DenseParams | None = None, **kw) -> Packing:
-    p = p or DenseParams.model_validate(kw)
+def jammed_geometry(p: DenseParams) -> Packing:
+    """The seed's jammed configuration with every overlapping pair as a contact (no forces)."""
     L = np.asarray(p.size, float)
     if L.shape != (2,) or np.any(L < 8):
         raise PackingError(f"dense: size must be [Lx, Ly] ≥ 8 diameters, got {p.size}")
@@ -292,8 +265,13 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
     n = int(round(p.phi * L.prod() / (np.pi / 4 * d2)))
     d = np.where(np.arange(n) % 2 == 0, 1.0, p.ratio)
     r = 0.5 * rng.permutation(d / d.mean())
-    x = jam(n, L, r, rng)
-    geo = _geometric_packing(x, r, L, p.mu)
+    return _geometric_packing(jam(L, r, rng), r, L, p.mu)
+
+
+def make_dense(p: DenseParams | None = None, **kw) -> Packing:
+    p = p or DenseParams.model_validate(kw)
+    geo = jammed_geometry(p)
+    x, r, L, n = geo.centers, geo.radii, np.asarray(p.size, float), len(geo.radii)
     if p.patch is not None and (len(p.patch) != 2 or not (p.patch[0] > 0 < p.patch[1])):
         raise PackingError(f"dense: patch must be [force, width] > 0, got {p.patch}")
     tr = wall_tractions(p.stress, L, p.patch)
@@ -306,10 +284,10 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
     used = np.zeros(n, bool)
     used[ij[:, 0]] = True
     used[ij[ij[:, 1] >= 0, 1]] = True
-    _, _, _, ov = _overlaps(x, r, 2 * float(r.max()))
+    ov = _overlapping(x, r)[3]
     prov = {"source": "dense", "params": p.model_dump(), "file": "dense",
             "area_fraction": float(np.pi * (r ** 2).sum() / L.prod()),
-            "mean_overlap": float(ov[ov > 0].mean()), "contacts_geometric": int(net.N_C),
+            "mean_overlap": float(ov.mean()), "contacts_geometric": int(net.N_C),
             "z_geometric": float(net.summary()["z_mean"]),
             "z_force_bearing": float((2 * act.sum() + wact.sum()) / used.sum()),
             "fully_mobilised_contacts": mob, "force_bearing_grains": int(used.sum())}
