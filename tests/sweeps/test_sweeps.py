@@ -75,6 +75,18 @@ def test_product_and_zip_expansion(tmp_path):
         load_sweep(mms_sweep([0.1, 0.05], [0.1, 0.2, 0.3], mode="zip"))
 
 
+def test_given_out_is_relative_to_the_working_directory(tmp_path, monkeypatch):
+    """A folder given by the caller (``--out``, ``out=``) is a command-line path: relative to
+    where the user stands; the sweep file's own ``out`` key is relative to the file."""
+    sweep = tmp_path / "sub" / "s.sweep.toml"
+    sweep.parent.mkdir()
+    (tmp_path / "sub" / "base.toml").write_text((CASES / "demo.toml").read_text())
+    sweep.write_text('[sweep]\nbase = "base.toml"\nout = "own"\n"solver.h" = [0.2]\n')
+    monkeypatch.chdir(tmp_path)
+    assert load_sweep(sweep, out="given").out_dir == tmp_path / "given"
+    assert load_sweep(sweep).out_dir == tmp_path / "sub" / "own"
+
+
 def test_every_case_is_validated_before_any_runs(tmp_path):
     bad = mms_sweep([0.1, "fine"], [0.1])
     with pytest.raises(CaseError, match=r"case h-fine_a-0\.1.*\[solver\] h"):

@@ -289,8 +289,11 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
         columns = {c: c for c in columns}
 
     name = settings.name or stem
-    out_dir = Path(out) if out is not None else Path(settings.out or f"out/{name}")
-    out_dir = (out_dir if out_dir.is_absolute() else here / out_dir).resolve()
+    if out is not None:   # the caller's path: relative to the working directory
+        out_dir = Path(out).resolve()
+    else:                 # the sweep's own key: relative to its file
+        out_dir = Path(settings.out or f"out/{name}")
+        out_dir = (out_dir if out_dir.is_absolute() else here / out_dir).resolve()
     formats = base_raw.get("output", {}).get("formats", ["json"])
     cases = []
     seen: set[str] = set()
