@@ -1,7 +1,7 @@
 """The grains-versus-continuum results of docs/results.md: run the cases, tabulate, plot.
 
     python studies/comparison/results.py [--out DIR] [--cases NAME,NAME] [--sweep]
-        [--sweep-table CSV] [--ensemble CSV:BY:OVER] [--from-reports]
+        [--sweep-table CSV] [--ensemble CSV:BY:OVER ...] [--from-reports]
 
 runs each shipped discrete case (``cases/<name>.toml``, stage cache off) and, with
 ``--sweep``, the seed ensemble ``cases/sweeps/grains-vs-continuum.sweep.toml``; writes
@@ -22,8 +22,12 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
-CASES = ("discrete-dem", "discrete-dense", "discrete-uniaxial", "discrete-dense-point-load",
-         "discrete-point-load", "discrete-windows-synthetic")
+#: the stored DEM packings of studies/dem (seed 1 of each kind, each load), the shipped LAMMPS
+#: packing, the dense LP packings and the synthetic network
+CASES = ("dem-periodic-iso", "dem-periodic-biaxial", "dem-walled-iso", "dem-walled-iso-point",
+         "dem-walled-iso-patch", "dem-walled-iso-traction", "dem-walled-iso-wave",
+         "dem-walled-shear", "discrete-dem", "discrete-dense", "discrete-uniaxial",
+         "discrete-dense-point-load", "discrete-point-load", "discrete-windows-synthetic")
 BASES = ("uniform", "isotropic", "mean_fabric")
 SWEEP = ROOT / "cases" / "sweeps" / "grains-vs-continuum.sweep.toml"
 
@@ -91,25 +95,72 @@ ENSEMBLE_COLUMNS = ("grains_sigma_l2_rel", "uniform_sigma_l2_rel", "isotropic_si
 
 
 def ensemble(df, by: str, over: str) -> list[dict]:
-    """Per value of the axis ``by`` (M, or a DEM ensemble's kind): the mean and standard
-    error over the axis ``over`` (the seeds) of each number, and each packing's skill against
-    isotropic elasticity with its own interval. Works on any sweep's results table."""
+    """Per value of the axes ``by`` (M, or a DEM ensemble's kind, or ``kind+state``): the
+    mean, standard error and 95 % interval of the mean (Student's t over the seeds) over the
+    axis ``over`` (the seeds) of each number, the verdict of the mean skills, and each
+    packing's skill against isotropic elasticity with its own interval. Works on any sweep's
+    results table."""
+    from scipy.stats import t as student
+
+    axes = by.split("+")
     rows = []
-    for key, part in df.groupby(by, sort=False):
+    for key, part in df.groupby(axes if len(axes) > 1 else axes[0], sort=False):
         ok = part[part["status"] == "ok"]
-        row = {by.rsplit(".", 1)[-1]: key if isinstance(key, str) else float(key),
-               "seeds": [str(s) for s in ok[over]]}
+        keys = key if isinstance(key, tuple) else (key,)
+        row = {a.rsplit(".", 1)[-1]: k if isinstance(k, str) else float(k)
+               for a, k in zip(axes, keys, strict=True)}
+        row.update(axes=[a.rsplit(".", 1)[-1] for a in axes], seeds=[str(s) for s in ok[over]],
+                   failed=int(len(part) - len(ok)))
+        half = float(student.ppf(0.975, len(ok) - 1)) if len(ok) > 1 else float("inf")
         for col in ENSEMBLE_COLUMNS:
             if col not in ok:
                 continue
             v = ok[col].to_numpy(float)
-            row[col] = [float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v)))]
-        row["per_seed_skill_vs_isotropic"] = [
-            [float(a), float(lo), float(hi)] for a, lo, hi in
-            ok[["skill_vs_isotropic", "skill_vs_isotropic_lo", "skill_vs_isotropic_hi"]]
-            .to_numpy(float)]
+            m, se = float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v)))
+            row[col] = [m, se]
+            row[f"{col}_ci95"] = [m - half * se, m + half * se]
+            if col.startswith("skill_"):
+                lo, hi = row[f"{col}_ci95"]
+                row[f"{col}_verdict"] = "beats" if lo > 0 else "loses" if hi < 0 else \
+                    "not resolved"
+        per = ok[["skill_vs_isotropic", "skill_vs_isotropic_lo", "skill_vs_isotropic_hi"]]
+        row["per_seed_skill_vs_isotropic"] = [[float(a), float(lo), float(hi)]
+                                              for a, lo, hi in per.to_numpy(float)]
+        row["seeds_beating_isotropic"] = int((per["skill_vs_isotropic_lo"] > 0).sum())
+        row["seeds_losing_to_isotropic"] = int((per["skill_vs_isotropic_hi"] < 0).sum())
         rows.append(row)
     return rows
+
+
+def ensemble_markdown(rows: list[dict]) -> str:
+    """The ensemble table: per group the errors (mean ± s.e. over the seeds), each mean skill
+    with its 95 % interval and verdict, how many packings resolve their own skill against
+    isotropic elasticity either way, and the fabric correction's r and slope."""
+    axes = rows[0]["axes"]
+    head = (axes + ["seeds", "theory", "uniform", "isotropic", "mean fabric",
+                    "skill vs uniform", "skill vs isotropic", "skill vs mean fabric",
+                    "packings beating / losing to isotropic", "r", "slope"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def ms(r, k, d=3):
+        m, se = r[k]
+        return f"{m:.{d}f} ± {se:.{d}f}"
+
+    def sk(r, k):
+        lo, hi = r[f"{k}_ci95"]
+        return f"{r[k][0]:+.2f} [{lo:.2f}, {hi:.2f}] ({r[f'{k}_verdict']})"
+
+    for r in rows:
+        n = len(r["seeds"])
+        lines.append("| " + " | ".join(
+            [str(r[a]) for a in axes]
+            + [str(n), ms(r, "grains_sigma_l2_rel"), ms(r, "uniform_sigma_l2_rel"),
+               ms(r, "isotropic_sigma_l2_rel"), ms(r, "mean_fabric_sigma_l2_rel"),
+               sk(r, "skill_vs_uniform"), sk(r, "skill_vs_isotropic"),
+               sk(r, "skill_vs_mean_fabric"),
+               f"{r['seeds_beating_isotropic']} / {r['seeds_losing_to_isotropic']} of {n}",
+               ms(r, "correction_correlation", 2), ms(r, "correction_slope", 2)]) + " |")
+    return "\n".join(lines)
 
 
 def _ci(v, ci, digits=2):
@@ -181,6 +232,40 @@ def figure(cases: dict[str, dict], path: Path) -> None:
     plt.close(fig)
 
 
+def ensemble_figure(ensembles: dict[str, list[dict]], path: Path) -> None:
+    """Per ensemble group: each packing's skill against isotropic elasticity (dots) and the
+    mean over the packings with its 95 % interval (bar), and the same for the mean fabric."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for rs in ensembles.values() for r in rs]
+    labels = [" ".join(str(r[a]).replace("response-", "+") for a in r["axes"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=110)
+    x = np.arange(len(rows))
+    per = [np.array(r["per_seed_skill_vs_isotropic"])[:, 0] for r in rows]
+    for k, v in enumerate(per):
+        ax.plot(np.full(len(v), k - 0.12), v, ".", color="0.6", ms=4,
+                label="one packing vs isotropic" if k == 0 else None)
+    for off, col, name in ((-0.12, "skill_vs_isotropic", "isotropic elasticity"),
+                           (0.12, "skill_vs_mean_fabric", "mean fabric")):
+        m = np.array([r[col][0] for r in rows])
+        ci = np.array([r[f"{col}_ci95"] for r in rows])
+        ax.errorbar(x + off, m, yerr=[m - ci[:, 0], ci[:, 1] - m], fmt="o", ms=5, capsize=3,
+                    label=f"mean skill vs {name}, 95 % interval")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
+    ax.set_ylabel("skill = 1 − err(theory)/err(baseline)")
+    ax.legend(fontsize=7)
+    ax.set_title("DEM ensembles (10 LAMMPS packings per group): theory against grains",
+                 fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "results")
@@ -190,7 +275,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="with --sweep: tabulate this results.csv instead of running it")
     ap.add_argument("--ensemble", action="append", default=[], metavar="CSV:BY:OVER",
                     help="also tabulate a sweep's results.csv (a DEM ensemble, say) by axis BY "
-                         "over axis OVER, e.g. out/sweeps/dem-periodic/results.csv:kind:seed")
+                         "(axes joined by +) over axis OVER, e.g. "
+                         "out/sweeps/dem-walled/results.csv:kind+state:seed")
     ap.add_argument("--from-reports", action="store_true",
                     help="tabulate the reports already in --out instead of running")
     args = ap.parse_args(argv)
@@ -216,13 +302,9 @@ def main(argv: list[str] | None = None) -> int:
     figure(cases, ROOT / "docs" / "figures" / "results-skill.png")
     print(markdown(cases, sweep))
     for name, rows in extra.items():
-        print(f"\n{name}: kind, seeds, skill vs isotropic (mean ± s.e.), r, slope")
-        for r in rows:
-            key = next(iter(r))
-            print(f"| {r[key]} | {len(r['seeds'])} | "
-                  + " | ".join(f"{r[c][0]:+.2f} ± {r[c][1]:.2f}" for c in
-                               ("skill_vs_isotropic", "correction_correlation",
-                                "correction_slope") if c in r) + " |")
+        print(f"\n{name}:\n" + ensemble_markdown(rows))
+    if extra:
+        ensemble_figure(extra, ROOT / "docs" / "figures" / "results-ensemble.png")
     return 0
 
 

@@ -3,10 +3,11 @@ re-run (slow): each shipped discrete case and the seed ensemble, checked against
 committed table ``studies/comparison/results.json`` that the page is drawn from (written by
 ``python studies/comparison/results.py --sweep``).
 
-A case's number must fall inside the 95 % interval the page states for it (the DEM case's
-files are committed, so it reproduces exactly; a dense packing is regenerated, and may
-differ between machines, which its interval is meant to cover); an ensemble mean within
-three of its standard errors.
+A case's numbers must be the stated ones: the DEM case's files are committed, and a dense
+packing is the same on every machine (tests/grains/test_dense_portable.py), so what is left
+between machines is the round-off of the solves (a relative 1e-6 is allowed); each number
+must also lie inside its stated 95 % interval. An ensemble mean must equal the stated one to
+the same tolerance (its seeds are regenerated the same way).
 """
 
 from __future__ import annotations
@@ -29,8 +30,10 @@ def _results_module():
     return mod
 
 
-def _inside(value, ci, what):
+def _inside(value, ci, what, stated=None):
     assert ci is not None and ci[0] <= value <= ci[1], f"{what}: {value} outside {ci}"
+    if stated is not None:
+        assert value == pytest.approx(stated, rel=1e-6, abs=1e-9), f"{what}: {value} ≠ {stated}"
 
 
 def test_results_table_has_every_case_and_interval():
@@ -50,11 +53,15 @@ def test_results_table_has_every_case_and_interval():
 def test_case_reproduces_its_stated_numbers(name, tmp_path):
     got = _results_module().run_case(name, tmp_path)
     stated = STATED["cases"][name]
-    _inside(got["theory"], stated["theory_ci95"], f"{name} theory error")
+    _inside(got["theory"], stated["theory_ci95"], f"{name} theory error", stated["theory"])
     for b in ("uniform", "isotropic", "mean_fabric"):
-        _inside(got[f"skill_{b}"], stated[f"skill_{b}_ci95"], f"{name} skill vs {b}")
-    _inside(got["correlation"], stated["correlation_ci95"], f"{name} correlation")
-    _inside(got["slope"], stated["slope_ci95"], f"{name} slope")
+        _inside(got[f"skill_{b}"], stated[f"skill_{b}_ci95"], f"{name} skill vs {b}",
+                stated[f"skill_{b}"])
+    _inside(got["correlation"], stated["correlation_ci95"], f"{name} correlation",
+            stated["correlation"])
+    _inside(got["slope"], stated["slope_ci95"], f"{name} slope", stated["slope"])
+    for key in ("grains", "force_bearing", "contacts"):
+        assert got[key] == stated[key], (name, key)
     print(name, {k: got[k] for k in ("theory", "skill_isotropic", "correlation", "slope")})
 
 
@@ -71,3 +78,4 @@ def test_seed_ensemble_reproduces_its_stated_means(tmp_path, monkeypatch):
                     "correction_slope"):
             m, se = row[col]
             assert abs(got[row["M"]][col][0] - m) <= 3 * se + 1e-12, (row["M"], col)
+            assert got[row["M"]][col][0] == pytest.approx(m, rel=1e-6, abs=1e-9), (row["M"], col)

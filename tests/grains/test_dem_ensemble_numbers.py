@@ -1,0 +1,76 @@
+"""The DEM ensemble's table in docs/results.md, re-run (slow).
+
+``studies/dem/make_packings.py out/dem-ensemble`` makes the ten packings of every kind (a
+packing already made there is kept: the regeneration of seed 1 byte for byte is checked by
+tests/grains/test_dem_ensemble.py), then both ensemble sweeps run with the stage cache off
+and every mean the page states (errors, skills, the fabric correction's r and slope, per kind
+and load) must be the stated one, each packing's skill against isotropic elasticity too,
+against the committed ``studies/comparison/results.json`` (``results.py --ensemble``).
+About an hour of CPU on a fresh clone (the LAMMPS runs), a few minutes once they exist.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from tests.importers.test_importers import lammps_executable
+
+ROOT = Path(__file__).resolve().parents[2]
+STATED = json.loads((ROOT / "studies" / "comparison" / "results.json").read_text())
+SWEEPS = {"dem-periodic": "kind", "dem-walled": "kind+state"}
+CHECKED = ("grains_sigma_l2_rel", "uniform_sigma_l2_rel", "isotropic_sigma_l2_rel",
+           "mean_fabric_sigma_l2_rel", "skill_vs_uniform", "skill_vs_isotropic",
+           "skill_vs_mean_fabric", "correction_correlation", "correction_slope")
+
+
+def _module(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_stated_ensembles_are_complete():
+    """Fast: the committed table has both ensembles, ten packings per group, none failed."""
+    ens = STATED.get("ensembles", {})
+    assert set(ens) == set(SWEEPS), "results.py --ensemble was not run for both sweeps"
+    for name, rows in ens.items():
+        for r in rows:
+            assert len(r["seeds"]) >= 10 and r["failed"] == 0, (name, r["axes"])
+            lo, hi = r["skill_vs_isotropic_ci95"]
+            assert lo <= r["skill_vs_isotropic"][0] <= hi
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SWEEPS))
+def test_ensemble_reproduces_its_stated_table(name, tmp_path, monkeypatch):
+    lammps_executable()
+    monkeypatch.setenv("STRESSGEO_CACHE_DIR", str(tmp_path / "cache"))
+    sys.path.insert(0, str(ROOT / "studies" / "dem"))
+    make = _module(ROOT / "studies" / "dem" / "make_packings.py", "make_packings_script")
+    kinds = "periodic-iso,periodic-biaxial" if name == "dem-periodic" else \
+        "walled-iso,walled-shear"
+    assert make.main([str(ROOT / "out" / "dem-ensemble"), "--kinds", kinds,
+                      "--seeds", "1-10"]) == 0
+
+    from workbench.study import run_sweep
+
+    df = run_sweep(ROOT / "cases" / "sweeps" / f"{name}.sweep.toml", out=tmp_path / name,
+                   force=True)
+    results = _module(ROOT / "studies" / "comparison" / "results.py", "results_script")
+    got = results.ensemble(pd.DataFrame(df), SWEEPS[name], "seed")
+    stated = STATED["ensembles"][name]
+    assert len(got) == len(stated)
+    for g, s in zip(got, stated, strict=True):
+        assert [g[a] for a in g["axes"]] == [s[a] for a in s["axes"]]
+        assert g["seeds"] == s["seeds"] and g["failed"] == 0
+        for col in CHECKED:
+            assert g[col][0] == pytest.approx(s[col][0], rel=1e-6, abs=1e-9), (s["axes"], col)
+        assert g["per_seed_skill_vs_isotropic"] == pytest.approx(
+            s["per_seed_skill_vs_isotropic"], rel=1e-6, abs=1e-9)
