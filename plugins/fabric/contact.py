@@ -122,7 +122,8 @@ class ContactEstimator(GrainFabricEstimator):
         b = np.concatenate([n.branch for n in nets])   # frames pooled: a time average
         pk = net.packing
         field = SmoothField(np.concatenate([n.contact_points for n in nets]), _outer_comps(b),
-                            (b * b).sum(1), kernel, box=pk.box, periodic=pk.periodic)
+                            (b * b).sum(1), kernel, box=pk.box, periodic=pk.periodic,
+                            tilt=pk.tilt)
         info = {"xi2_estimate": xi2, "xi2_length_unit": what, "length_unit_value": d,
                 "xi2_packing_units": xi2 * d * d, "phi": phi, "z_mean": s["z_mean"],
                 "x0": s["x0"], "orientation": params.orientation,

@@ -136,7 +136,7 @@ class GrainFabricField(FabricField):
         pk = self.packing_ = network.packing
         self._normals = SmoothField(network.contact_points, _outer_comps(network.normals),
                                     np.ones(network.N_C), kernel, box=pk.box,
-                                    periodic=pk.periodic)
+                                    periodic=pk.periodic, tilt=pk.tilt)
         #: loop weights of the average ("contacts" or "area"), when the field is a loop fabric
         self.weighting: str | None = None
         self._net_summary = None
@@ -209,6 +209,7 @@ class GrainFabricField(FabricField):
             spacing = np.sqrt(net.region_area() / net.N_L)
             self._xi = correlation_length(x, d, r_max=8 * spacing, box=net.packing.box,
                                           periodic=net.packing.periodic,
+                                          tilt=net.packing.tilt,
                                           max_sites=XI_SITES)
             self._xi["loop_spacing"] = float(spacing)
         return self._xi
@@ -273,7 +274,8 @@ def loop_field(network: ContactNetwork, kernel: Kernel, M: float,
             wts.append(n.loop_area)
             vals.append(_tensor_comps(n.loop_fabric) * n.loop_area[:, None])
     f = SmoothField(np.concatenate([n.loop_centers for n in nets]), np.concatenate(vals),
-                    np.concatenate(wts), kernel, box=pk.box, periodic=pk.periodic)
+                    np.concatenate(wts), kernel, box=pk.box, periodic=pk.periodic,
+                    tilt=pk.tilt)
     out = GrainFabricField(network, kernel, M, f)
     out.weighting = weighting
     out.time_average = time_average(nets)

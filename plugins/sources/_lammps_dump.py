@@ -5,13 +5,20 @@ command documents (``dump atom``, ``dump custom``, ``dump local``; LIGGGHTS keep
 frame ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS`` (or ``ENTRIES``), ``ITEM: BOX BOUNDS`` with
 three boundary flags, ``ITEM: ATOMS <columns>`` (or ``ENTRIES``), then the data lines.
 
+A tilted (triclinic) box, ``ITEM: BOX BOUNDS xy xz yz pp pp pp``, gives each axis as ``lo_bound
+hi_bound tilt``: the bounding box of the parallelepiped (LAMMPS manual, Howto triclinic), from
+which the cell is ``xlo = xlo_bound - min(0, xy)``, ``xhi = xhi_bound - max(0, xy)``. A 2D cell
+is sheared by xy alone (the lattice (L_x, 0), (xy, L_y)); a non-zero xz or yz is refused.
+
 Atom frames: positions from ``x y``, else ``xu yu``, else the scaled ``xs ys`` / ``xsu ysu``
-(what ``dump atom`` writes by default), mapped into box units, with the matching ``z`` column
-for the planarity check (:mod:`._planar`); a ``mol`` column names each atom's rigid body (a
-clump is one grain, :mod:`workbench.grains.clumps`); along a periodic axis every
-position is wrapped into the box (unwrapped images and atoms a little outside the box between
-re-neighbourings alike). Radii: the ``radius`` column (a ``diameter`` column is halved), else
-one of the options ``radius`` (every atom), ``type_radius`` (per atom type) or ``data_file`` (a
+(what ``dump atom`` writes by default), mapped into box units (x = xlo + xs L_x + ys xy in a
+tilted box), with the matching ``z`` column for the planarity check (:mod:`._planar`); a
+``mol`` column names each atom's rigid body (a clump is one grain,
+:mod:`workbench.grains.clumps`); along a periodic axis every position is wrapped into the box
+(unwrapped images and atoms a little outside the box between re-neighbourings alike; a tilted
+cell wraps into its rectangle [xlo, xhi) x [ylo, yhi), a fundamental domain of the sheared
+lattice). Radii: the ``radius`` column (a ``diameter`` column is halved), else one of the
+options ``radius`` (every atom), ``type_radius`` (per atom type) or ``data_file`` (a
 ``write_data`` file, by atom id). Frames without atoms (a pour's first frames) are skipped:
 frame numbers count the non-empty frames.
 """
@@ -24,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import PackingError
+from workbench.geometry.periodic import PeriodicBox
 
 from ._text import fail, integer_column, parse_block, read_lines, unique_ids
 
@@ -42,6 +50,8 @@ class DumpFrame:
     section: str
     columns: tuple[str, ...]
     data_start: int
+    #: the tilt factor xy of a triclinic box (0 for an orthogonal one)
+    tilt: float = 0.0
 
 
 def _short(line: str) -> str:
@@ -115,7 +125,7 @@ def scan_dump(lines: list[str], path: Path) -> list[DumpFrame]:
         if len(flags) != 3 or not all(len(f) == 2 and set(f) <= _FLAG_CHARS for f in flags):
             raise fail(path, "expected three boundary flags after 'ITEM: BOX BOUNDS' (such as "
                              f"'pp ff pp'), found {' '.join(flags) or 'none'!r}", i + 1)
-        bounds = []
+        bounds, tilts = [], []
         for d in range(3):
             f = _need(lines, i + 1 + d, path, f"the {'xyz'[d]} box bounds").split()
             need = 3 if triclinic else 2
@@ -128,10 +138,18 @@ def scan_dump(lines: list[str], path: Path) -> list[DumpFrame]:
                 raise fail(path, f"expected {need} numbers ({form})"
                                  f" for the {'xyz'[d]} box bounds, found {_short(' '.join(f))!r}",
                            i + 2 + d)
-            if triclinic and vals[2] != 0.0:
-                raise fail(path, "a triclinic box with a non-zero tilt factor is not supported, "
-                                 "expected an orthogonal box", i + 2 + d)
+            if triclinic and d > 0 and vals[2] != 0.0:
+                raise fail(path, f"the {'xz' if d == 1 else 'yz'} tilt factor is {vals[2]:g}: "
+                                 "only a 2D cell sheared in the xy plane is read (tilt xy; "
+                                 "expected xz = yz = 0)", i + 2 + d)
             bounds.append((vals[0], vals[1]))
+            tilts.append(vals[2] if triclinic else 0.0)
+        xy = tilts[0]
+        if xy:   # bounding box -> cell (LAMMPS manual, Howto triclinic)
+            bounds[0] = (bounds[0][0] - min(0.0, xy), bounds[0][1] - max(0.0, xy))
+            if flags[1] != "pp":
+                raise fail(path, f"a tilt xy = {xy:g} needs a periodic y axis, found boundary "
+                                 f"flags {' '.join(flags)!r}", i + 1)
         i += 4
         item = _need(lines, i, path, f"'ITEM: {section}' and column names")
         if not item.startswith(f"ITEM: {section}"):
@@ -149,7 +167,7 @@ def scan_dump(lines: list[str], path: Path) -> list[DumpFrame]:
             raise fail(path, f"file ends after {n - data_start} data lines, but the frame at "
                              f"line {start + 1} declares {count} {section.lower()}", n)
         frames.append(DumpFrame(start, timestep, count, tuple(bounds), flags, section, cols,
-                                data_start))
+                                data_start, xy))
         i = end
     if not frames:
         raise fail(path, "empty file, expected a LAMMPS dump starting with 'ITEM: TIMESTEP'", 1)
@@ -250,7 +268,7 @@ def _positions(data: np.ndarray, fr: DumpFrame, path: Path
             if names[2] in cols:
                 z = data[:, cols.index(names[2])].copy()
             if scaled:
-                xy[:, 0] = xlo + xy[:, 0] * (xhi - xlo)
+                xy[:, 0] = xlo + xy[:, 0] * (xhi - xlo) + xy[:, 1] * fr.tilt
                 xy[:, 1] = ylo + xy[:, 1] * (yhi - ylo)
                 if z is not None and len(fr.bounds) > 2:
                     zlo, zhi = fr.bounds[2]
@@ -259,9 +277,9 @@ def _positions(data: np.ndarray, fr: DumpFrame, path: Path
     else:
         raise fail(path, "no position columns: expected x y (or xu yu, xs ys, xsu ysu) in "
                          f"'ITEM: ATOMS', found {', '.join(cols)}", fr.data_start)
-    for d, (lo, hi) in enumerate(((xlo, xhi), (ylo, yhi))):
-        if fr.flags[d] == "pp" and hi > lo:
-            xy[:, d] = lo + np.mod(xy[:, d] - lo, hi - lo)
+    per = [fr.flags[d] == "pp" and hi > lo for d, (lo, hi) in enumerate(fr.bounds[:2])]
+    if any(per):
+        xy = PeriodicBox.from_box((xlo, ylo, xhi, yhi), per, fr.tilt).wrap(xy)
     if z is not None and len(fr.flags) > 2 and fr.flags[2] == "pp" and len(fr.bounds) > 2:
         zlo, zhi = fr.bounds[2]
         if zhi > zlo:
@@ -329,7 +347,7 @@ def read_atom_frame(lines: list[str], fr: DumpFrame, path: Path, opts: dict) -> 
     periodic = (fr.flags[0] == "pp", fr.flags[1] == "pp")
     box = (xlo, ylo, xhi, yhi) if xhi > xlo and yhi > ylo else None
     return {"centers": xy[order], "radii": radii[order], "ids": ids[order], "box": box,
-            "periodic": periodic, "timestep": fr.timestep, "line": fr.start + 1,
+            "periodic": periodic, "tilt": fr.tilt, "timestep": fr.timestep, "line": fr.start + 1,
             "z": None if z is None else z[order], "mol": mol}
 
 

@@ -186,14 +186,14 @@ def assemble(atoms: dict, pairs: dict | None, walls: dict | None, path: Path, so
         prov["dropped_entries"] = {"duplicate": sum(p.get("duplicates", 0) for p in parts)}
     return Packing(centers=atoms["centers"], radii=atoms["radii"], box=atoms["box"],
                    periodic=atoms["periodic"], walls=walls["walls"] if walls else (), mu=mu,
-                   provenance=prov, **fields)
+                   provenance=prov, tilt=atoms.get("tilt", 0.0), **fields)
 
 
 def time_series(frames: list[Packing], path: Path) -> Packing:
     """The last frame, carrying all frames of a range for time averaging."""
     last = frames[-1]
     if len(frames) > 1:
-        boxes = {p.box for p in frames}
+        boxes = {(p.box, p.tilt) for p in frames}
         if len(boxes) > 1:
             raise fail(path, "the frames of frames = [...] have different boxes; time "
                              "averaging needs one box")

@@ -20,9 +20,11 @@ Layout (LAMMPS manual, read_data; what ``write_data`` writes, checked against LA
     ...
 
 Text after ``#`` is a comment. Radii are half the diameters; grains are ordered by atom id.
-The box is the x–y bounds; periodic flags are not in a data file (``periodic`` gives them).
-Atom styles other than ``sphere`` (named in the Atoms comment) are refused, as is a tilted
-(triclinic) box. ``radii_by_id`` serves ``lammps-dump``'s ``data_file`` option.
+The box is the x–y bounds; periodic flags are not in a data file (``periodic`` gives them),
+and along a periodic axis every centre is wrapped into the box. A tilted (triclinic) box, the
+header line ``xy xz yz``, is a cell sheared by xy (the lattice (L_x, 0), (xy, L_y); y must be
+periodic); a non-zero xz or yz is refused. Atom styles other than ``sphere`` (named in the
+Atoms comment) are refused. ``radii_by_id`` serves ``lammps-dump``'s ``data_file`` option.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import Context, PackingSource, hookimpl
+from workbench.geometry.periodic import PeriodicBox
 from workbench.grains.packing import Packing
 
 from ._planar import SlabParams, planar
@@ -94,10 +97,16 @@ def read_data_file(path: Path) -> dict:
         raise fail(path, f"'atoms' must be a positive integer, found {count_tok!r}",
                    int(header["atoms"][-1]))
     natoms = int(count_tok)
-    for key in ("xy xz yz",):
-        if key in header and any(float(v) != 0.0 for v in header[key][:3]):
-            raise fail(path, "a triclinic box with non-zero tilt is not supported, expected "
-                             "an orthogonal box", int(header[key][-1]))
+    tilt = 0.0
+    if "xy xz yz" in header:
+        vals = header["xy xz yz"]
+        if len(vals) != 4:
+            raise fail(path, "expected three numbers before 'xy xz yz'", int(vals[-1]))
+        tilt, xz, yz = (float(v) for v in vals[:3])
+        if xz != 0.0 or yz != 0.0:
+            raise fail(path, f"the tilt factors xz = {xz:g}, yz = {yz:g}: only a 2D cell "
+                             "sheared in the xy plane is read (tilt xy; expected xz = yz = 0)",
+                       int(vals[-1]))
     box = []
     for key in ("xlo xhi", "ylo yhi"):
         if key not in header:
@@ -158,8 +167,8 @@ def read_data_file(path: Path) -> dict:
     return {"ids": ids[order], "centers": data[order][:, 4:6], "radii": 0.5 * diam[order],
             "z": data[order][:, 6],
             "types": data[order][:, 1].astype(np.int64),
-            "box": (box[0][0], box[1][0], box[0][1], box[1][1]),
-            "title": lines[0].strip()}
+            "box": (box[0][0], box[1][0], box[0][1], box[1][1]), "tilt": tilt,
+            "title": lines[0].strip(), "tilt_line": int(header.get("xy xz yz", [0])[-1])}
 
 
 def radii_by_id(path: Path, ids: np.ndarray, dump: Path) -> np.ndarray:
@@ -204,10 +213,19 @@ class LammpsDataSource(PackingSource):
         if len(params.periodic) != 2:
             raise fail(path, f"periodic must be two flags [x, y], got {params.periodic}")
         d = read_data_file(path)
+        periodic = (bool(params.periodic[0]), bool(params.periodic[1]))
+        if d["tilt"] and not periodic[1]:
+            raise fail(path, f"the box is tilted (xy = {d['tilt']:g}), a sheared periodic "
+                             "cell: give periodic = [true, true] (a tilt needs a periodic y "
+                             "axis)", d["tilt_line"])
         prov = {"file": str(path), "source": self.name, "ids": d["ids"], "title": d["title"]}
-        return planar(Packing(centers=d["centers"], radii=d["radii"], box=d["box"],
-                              periodic=(bool(params.periodic[0]), bool(params.periodic[1])),
-                              mu=params.mu, provenance=prov), d["z"], params)
+        centers = d["centers"]
+        cell = PeriodicBox.from_box(d["box"], periodic, d["tilt"])
+        if cell is not None:
+            centers = cell.wrap(centers)
+        return planar(Packing(centers=centers, radii=d["radii"], box=d["box"],
+                              periodic=periodic, mu=params.mu, provenance=prov,
+                              tilt=d["tilt"]), d["z"], params)
 
 
 @hookimpl

@@ -270,7 +270,8 @@ DATA_OK = ("LAMMPS data file\n\n2 atoms\n1 atom types\n\n0 10 xlo xhi\n0 5 ylo y
     (DATA_OK.replace("2 1 1.0", "2 1 0.0"), r"d\.data: line 13: atom 2 has diameter 0\.0"),
     (DATA_OK.replace("2 1 1.0", "1 1 1.0"), r"d\.data: line 13: atom id 1 appears twice"),
     (DATA_OK.replace("\n\n2 atoms", "\n\n2 atoms\n0.5 0 0 xy xz yz"),
-     r"d\.data: line 4: a triclinic box with non-zero tilt"),
+     r"d\.data: line 4: the box is tilted \(xy = 0\.5\), a sheared periodic cell: give "
+     r"periodic = \[true, true\]"),
     (DATA_OK.replace("Atoms # sphere", "Velocities"), r"d\.data: line \d+: no 'Atoms' section"),
 ])
 def test_malformed_lammps_data_files(tmp_path, text, match):

@@ -179,7 +179,8 @@ def test_lammps_diameter_column_is_halved(tmp_path):
      -1, "radius", r"line 12: atom id 1 appears twice \(first on line 10\)"),
     (ATOMS_HEAD.format(n=3).replace("pp ff pp", "xy xz yz pp ff pp").replace(
         "0 4\n0 4", "0 4 0.5\n0 4 0").replace("-0.5 0.5", "-0.5 0.5 0") + ATOM_LINES,
-     -1, "radius", r"line 6: a triclinic box with a non-zero tilt factor is not supported"),
+     -1, "radius", r"line 5: a tilt xy = 0\.5 needs a periodic y axis, found boundary flags "
+     r"'pp ff pp'"),
 ])
 def test_lammps_malformed_atom_dumps(tmp_path, text, frame, radius, match):
     write(tmp_path, "a.dump", text)

@@ -156,11 +156,13 @@ class SmoothField:
     """f(r) = Σ_s W v_s / Σ_s W ω_s, evaluable with gradient and Laplacian at any points.
 
     sites (P, 2), values (P, k), weights (P,). On a periodic box (``box`` and ``periodic``
-    given) separations are minimum images, so the field is periodic.
+    given, ``tilt`` for a sheared cell) separations are minimum images, so the field is
+    periodic.
     """
 
     def __init__(self, sites: np.ndarray, values: np.ndarray, weights: np.ndarray,
-                 kernel: Kernel, box=None, periodic=(False, False), block_size: int = 32768):
+                 kernel: Kernel, box=None, periodic=(False, False), block_size: int = 32768,
+                 tilt: float = 0.0):
         sites = np.asarray(sites, float)
         values = np.asarray(values, float)
         if values.ndim == 1:
@@ -173,7 +175,7 @@ class SmoothField:
         self.weights = np.asarray(weights, float)
         self.kernel = kernel
         self.block_size = block_size
-        self._box = PeriodicBox.from_box(box, periodic)
+        self._box = PeriodicBox.from_box(box, periodic, tilt)
         if self._box is not None and 2 * kernel.support > self._box.min_length:
             raise FabricError(f"kernel support {kernel.support:.4g} is too wide for the "
                               f"periodic box {self._box.lengths.tolist()} (needs 2·support ≤ "
@@ -191,13 +193,12 @@ class SmoothField:
     def __getstate__(self) -> dict:
         return {**self.__dict__, "_search_tree": None}
 
-    def _separation(self, p: np.ndarray, s: np.ndarray, axis: int) -> np.ndarray:
-        """p - s along one axis (broadcast), the minimum image along a periodic one."""
-        d = p - s
-        if self._box is not None and self._box.periodic[axis]:
-            L = self._box.lengths[axis]
-            d -= L * np.round(d / L)
-        return d
+    def _separation(self, p: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """p - s (points (r, 2) against sites (c, 2)) as (r, c) components, minimum images on
+        a periodic box."""
+        dx = p[:, 0, None] - s[None, :, 0]
+        dy = p[:, 1, None] - s[None, :, 1]
+        return (dx, dy) if self._box is None else self._box.image(dx, dy)
 
     def _blocks(self, pts: np.ndarray):
         """(rows, sites) blocks that cover every (point, site) pair within the support.
@@ -245,8 +246,7 @@ class SmoothField:
         if n:
             for rows, cand in self._blocks(pts):
                 p, s = pts[rows], self.sites[cand]
-                dx = self._separation(p[:, 0, None], s[None, :, 0], 0)
-                dy = self._separation(p[:, 1, None], s[None, :, 1], 1)
+                dx, dy = self._separation(p, s)
                 W, g, lap = self.kernel.radial(dx * dx + dy * dy, derivatives)
                 v = wv[cand]
                 S[rows] = W @ v
@@ -292,7 +292,7 @@ class SmoothField:
 
 def correlation_length(sites: np.ndarray, fluct: np.ndarray, *, r_max: float, nbins: int = 32,
                        box=None, periodic=(False, False), max_sites: int = 20000,
-                       seed: int = 0, min_pairs: int = 100) -> dict:
+                       seed: int = 0, min_pairs: int = 100, tilt: float = 0.0) -> dict:
     """Decay length of the spatial autocorrelation of fluctuations (docs/theory.md §3, ξ_f).
 
     fluct (P, k) are per-site fluctuation vectors (e.g. the components of F^ℓ - F(r^ℓ),
@@ -312,7 +312,7 @@ def correlation_length(sites: np.ndarray, fluct: np.ndarray, *, r_max: float, nb
     var = float(np.einsum("pk,pk->", d, d) / len(d))
     if len(x) < 2 or var <= 0:
         return {"xi_f": 0.0, "r": [], "C": []}
-    pbox = PeriodicBox.from_box(box, periodic)
+    pbox = PeriodicBox.from_box(box, periodic, tilt)
     if pbox is not None:
         r_max = min(r_max, 0.5 * pbox.min_length)
     pairs = NeighbourSearch(x, pbox, r_max).pairs(r_max)

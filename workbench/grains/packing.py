@@ -45,6 +45,9 @@ class Packing:
     walls: tuple[Wall, ...] = ()
     mu: float | None = None
     provenance: dict = field(default_factory=dict)
+    #: a sheared periodic cell: the image across the top is shifted by ``tilt`` along x
+    #: (LAMMPS' triclinic tilt factor xy; the lattice (L_x, 0), (tilt, L_y))
+    tilt: float = 0.0
 
     def __post_init__(self):
         src = self.provenance.get("file", "packing")
@@ -109,6 +112,10 @@ class Packing:
             object.__setattr__(self, "box", b)
         if any(self.periodic) and self.box is None:
             fail("a periodic packing needs a box")
+        object.__setattr__(self, "tilt", float(self.tilt))
+        if self.tilt and not (np.isfinite(self.tilt) and self.box is not None
+                              and self.periodic[1]):
+            fail(f"a tilted cell (tilt {self.tilt!r}) needs a box with a periodic y axis")
         if self.mu is not None and not (self.mu >= 0):
             fail(f"friction coefficient mu = {self.mu} must be ≥ 0")
 
@@ -119,7 +126,7 @@ class Packing:
     @property
     def periodic_box(self) -> PeriodicBox | None:
         """The box as a torus along its periodic axes, or None when no axis is periodic."""
-        return PeriodicBox.from_box(self.box, self.periodic)
+        return PeriodicBox.from_box(self.box, self.periodic, self.tilt)
 
     @property
     def has_forces(self) -> bool:
@@ -138,6 +145,8 @@ class Packing:
                     "lees_edwards", "walls_from", "contacts_from", "walls_parallel_to_plane"):
             if key in p:
                 out[key] = p[key]
+        if self.tilt:
+            out["tilt"] = self.tilt
         out["warnings"] = list(p.get("warnings", []))
         return out
 
