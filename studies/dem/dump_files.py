@@ -25,6 +25,15 @@ def read_dump(path: Path) -> tuple[list[str], dict[str, np.ndarray], list[tuple[
     return lines[:at + 1], {n: data[:, k] for k, n in enumerate(names)}, bounds
 
 
+def cell(header: list[str]) -> tuple[float, float, float]:
+    """(L_x, L_y, xy) of a dump's box; a tilted (triclinic) box gives its bounding box and
+    the tilt xy (LAMMPS manual, Howto triclinic: xhi_bound - xlo_bound = L_x + |xy|)."""
+    b = next(i for i, s in enumerate(header) if s.startswith("ITEM: BOX BOUNDS"))
+    rows = [[float(v) for v in header[b + 1 + d].split()] for d in range(2)]
+    xy = rows[0][2] if "xy" in header[b].split() else 0.0
+    return rows[0][1] - rows[0][0] - abs(xy), rows[1][1] - rows[1][0], xy
+
+
 def write_dump(path: Path, header: list[str], columns: dict[str, np.ndarray],
                integer: tuple[str, ...]) -> None:
     """A one-frame dump with ``header`` (its count line replaced) and ``columns``."""
@@ -116,7 +125,7 @@ def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
     """Independent facts of one state from its raw files: grain count, area fraction, mean
     contact number z of the grains with contacts, force balance per grain and the sign of
     the normal forces (repulsive: along the branch vector from the neighbour)."""
-    _, a, bounds = read_dump(atoms)
+    head, a, _ = read_dump(atoms)
     _, c, _ = read_dump(contacts)
     ids = a["id"].astype(np.int64)
     order = np.argsort(ids)
@@ -124,13 +133,14 @@ def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
     rad = a["radius"][order]
     ij, f = pair_table(c)
     gi, gj = np.searchsorted(ids[order], ij[:, 0]), np.searchsorted(ids[order], ij[:, 1])
-    lx = bounds[0][1] - bounds[0][0]
-    ly = bounds[1][1] - bounds[1][0]
+    lx, ly, xy = cell(head)
     branch = pos[gi] - pos[gj]
-    branch[:, 0] -= lx * np.round(branch[:, 0] / lx)       # x is periodic in every kind
     periodic_y = walls is None
-    if periodic_y:
-        branch[:, 1] -= ly * np.round(branch[:, 1] / ly)
+    if periodic_y:       # the image across the top of a tilted cell is shifted by xy
+        k = np.round(branch[:, 1] / ly)
+        branch[:, 1] -= ly * k
+        branch[:, 0] -= xy * k
+    branch[:, 0] -= lx * np.round(branch[:, 0] / lx)       # x is periodic in every kind
     net = np.zeros((len(ids), 2))
     ftot = f[:, :2] + f[:, 2:]
     np.add.at(net, gi, ftot)
@@ -164,7 +174,8 @@ def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
             "z": float(count[bearing].mean()),
             "mean_force": fmean,
             "balance_median": float(np.median(res)), "balance_max": float(res.max()),
-            "tensile_normal_forces": int((fn_along < -1e-9 * fmean).sum())}
+            "tensile_normal_forces": int((fn_along < -1e-9 * fmean).sum()),
+            **({"tilt_xy": xy, "shear_strain": xy / ly} if xy else {})}
 
 
 def max_shift(a: Path, b: Path) -> float:

@@ -150,8 +150,6 @@ def periodic(n: int, seed: int, pressure: float, strain_y: float, mat: Material)
     ``pressure`` (press/berendsen, couple xy); with ``strain_y`` > 0 the box is then shortened
     in y by that engineering strain at a constant lateral pressure (biaxial compression,
     anisotropic fabric); relaxed at a fixed box and dumped as ``base``."""
-    area = pi / 4 * n * mat.mean_d2
-    l0, l1 = (area / 0.25) ** 0.5, (area / 0.75) ** 0.5
     p = f"{pressure:g}"
     biax = ""
     if strain_y > 0:
@@ -162,6 +160,16 @@ run             {round(strain_y / 1e-3 / mat.dt)}
 unfix           squeeze
 unfix           baro
 """
+    return _periodic_compressed(n, seed, pressure, mat) + biax + _relax_and_dump("base", mat,
+                                                                                 walls=False)
+
+
+def _periodic_compressed(n: int, seed: int, pressure: float, mat: Material) -> str:
+    """A periodic box of ``n`` disks: a gas (area fraction 0.25) squeezed to 0.75, then at the
+    isotropic pressure ``pressure`` (press/berendsen, couple xy)."""
+    area = pi / 4 * n * mat.mean_d2
+    l0, l1 = (area / 0.25) ** 0.5, (area / 0.75) ** 0.5
+    p = f"{pressure:g}"
     return (_head("p p p") + f"""region          box block 0 {l0:.12g} 0 {l0:.12g} -0.5 0.5 units box
 create_box      1 box
 """ + _grains(n, seed, mat, "NULL") + _setup(mat) + f"""thermo_style    custom step ke press pxx pyy lx ly c_fmax
@@ -172,7 +180,25 @@ unfix           squeeze
 fix             baro all press/berendsen x {p} {p} 1.0 y {p} {p} 1.0 couple xy modulus 200.0 dilate all
 run             60000
 unfix           baro
-""" + biax + _relax_and_dump("base", mat, walls=False))
+""")
+
+
+def periodic_shear(n: int, seed: int, pressure: float, shear: float, mat: Material) -> str:
+    """As ``periodic`` up to the isotropic state, then simple shear of the periodic cell: the
+    box turned triclinic and its tilt xy raised at the engineering shear rate 1e-3 (``fix
+    deform xy erate``, ``remap v``: the shear enters through the periodic images, Lees-Edwards
+    like) until xy = ``shear`` times the y length, with y at the pressure ``pressure`` (``fix
+    deform/pressure``, a proportional controller: press/berendsen refuses a triclinic box) and
+    x fixed; relaxed at the fixed tilted box and dumped as ``base``."""
+    p = f"{pressure:g}"
+    rate = 1.0e-3
+    return _periodic_compressed(n, seed, pressure, mat) + f"""# simple shear: tilt xy at the engineering rate {rate:g} to {shear:g} of ly, y at pressure {p}
+change_box      all triclinic
+thermo_style    custom step ke press pxx pyy pxy lx ly xy c_fmax
+fix             shear all deform/pressure 1 xy erate {rate:g} y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap v
+run             {round(shear / rate / mat.dt)}
+unfix           shear
+""" + _relax_and_dump("base", mat, walls=False)
 
 
 def _compress(pressure: float, rate: float, nmax: int, settle: int, mat: Material,
