@@ -185,19 +185,27 @@ unfix           baro
 
 def periodic_shear(n: int, seed: int, pressure: float, shear: float, mat: Material) -> str:
     """As ``periodic`` up to the isotropic state, then simple shear of the periodic cell: the
-    box turned triclinic and its tilt xy raised at the engineering shear rate 1e-3 (``fix
-    deform xy erate``, ``remap v``: the shear enters through the periodic images, Lees-Edwards
-    like) until xy = ``shear`` times the y length, with y at the pressure ``pressure`` (``fix
-    deform/pressure``, a proportional controller: press/berendsen refuses a triclinic box) and
-    x fixed; relaxed at the fixed tilted box and dumped as ``base``."""
+    box turned triclinic and its tilt xy raised at the engineering shear rate 1e-3 until xy =
+    ``shear`` times the initial y length, with y at the pressure ``pressure`` and x fixed
+    (``fix deform/pressure``: ``xy erate`` and a proportional pressure controller on y;
+    press/berendsen refuses a triclinic box); then the tilt is held while the controller
+    keeps y at the pressure 20 000 steps (the stress of the moving packing is partly dynamic:
+    without this the relaxation at a fixed box lost 20 % of the pressure); relaxed at the
+    fixed tilted box and dumped as ``base``. The grains are remapped affinely (``remap x``): with ``remap v`` they carry the
+    shear's velocity profile, which meets images at rest when the shear stops (2000 disks:
+    the relaxation then lost 60 % of the pressure)."""
     p = f"{pressure:g}"
-    rate = 1.0e-3
+    rate, settle = 1.0e-3, 20000
     return _periodic_compressed(n, seed, pressure, mat) + f"""# simple shear: tilt xy at the engineering rate {rate:g} to {shear:g} of ly, y at pressure {p}
 change_box      all triclinic
 thermo_style    custom step ke press pxx pyy pxy lx ly xy c_fmax
-fix             shear all deform/pressure 1 xy erate {rate:g} y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap v
+fix             shear all deform/pressure 1 xy erate {rate:g} y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap x
 run             {round(shear / rate / mat.dt)}
 unfix           shear
+# the tilt held, y at the pressure {p} while the shear's dynamic stress decays
+fix             settle all deform/pressure 1 y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap x
+run             {settle}
+unfix           settle
 """ + _relax_and_dump("base", mat, walls=False)
 
 
