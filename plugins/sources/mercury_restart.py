@@ -14,11 +14,10 @@ the contact points from ``contactPoint`` when written; a file that lists no inte
 (``Interactions 0``, or none at all) gets its contacts from geometry, which the report says.
 
 Lees–Edwards: the image across the top of the cell is shifted by ``shift`` along x, so the
-cell is the torus of the lattice (L_x, 0), (δ, L_y) with δ the shift modulo L_x. It is read on
-an ordinary torus by the affine map x' = x − γ (y − down), γ = δ / L_y, applied to centres and
-contact points, which makes the lattice (L_x, 0), (0, L_y) and keeps every contact across the
-top where it is; the report says γ. A cell sheared by more than ``MAX_LE_SHEAR`` is refused:
-its branch vectors would be distorted by more than that.
+cell is the torus of the lattice (L_x, 0), (δ, L_y) with δ the shift modulo L_x (taken in
+[-L_x/2, L_x/2)): the packing's ``tilt``, the same sheared cell as a tilted LAMMPS box, read
+exactly whatever the shear (branch vectors and gaps are minimum images through both lattice
+vectors); the report says the shift, δ and γ = δ / L_y.
 
 The out-of-plane coordinate goes through the one planarity check (:mod:`._planar`).
 """
@@ -31,14 +30,12 @@ from typing import Literal
 import numpy as np
 
 from workbench import Context, PackingSource, hookimpl
+from workbench.geometry.periodic import PeriodicBox
 from workbench.grains.packing import Packing, Wall
 
 from ._planar import SlabParams, planar
 from ._restart_format import Restart, layout_of, read_restart
 from ._text import fail, first_of_pairs, head_lines
-
-#: largest Lees-Edwards shear γ = δ / L_y read by the affine map (else refused)
-MAX_LE_SHEAR = 0.02
 
 
 class MercuryRestartParams(SlabParams):
@@ -70,22 +67,14 @@ def restart_walls(r: Restart, c: int, path: Path) -> tuple[list[Wall], dict[int,
     return walls, index, parallel
 
 
-def lees_edwards_shear(r: Restart, path: Path) -> float:
-    """γ = δ / L_y of the Lees-Edwards cell (0 without one); refuses a shear too large."""
+def lees_edwards_tilt(r: Restart) -> float:
+    """δ: the offset across the top of the Lees-Edwards cell modulo its width, in
+    [-L_x/2, L_x/2) (0 without one)."""
     le = r.lees_edwards
     if le is None:
         return 0.0
-    lx, ly = le["right"] - le["left"], le["up"] - le["down"]
-    delta = float(np.mod(le["shift"] + 0.5 * lx, lx) - 0.5 * lx)
-    gamma = delta / ly
-    if abs(gamma) > MAX_LE_SHEAR:
-        raise fail(path, f"the Lees-Edwards cell is sheared: its shift {le['shift']:g} leaves "
-                         f"an offset δ = {delta:.6g} across the top (modulo the width "
-                         f"{lx:g}), a shear γ = δ / L_y = {gamma:.4g}, more than the "
-                         f"{MAX_LE_SHEAR:g} read as an affine map onto an unsheared torus; "
-                         "write the restart at a time when the shift is a multiple of the "
-                         "width", le["line"])
-    return gamma
+    lx = le["right"] - le["left"]
+    return float(np.mod(le["shift"] + 0.5 * lx, lx) - 0.5 * lx)
 
 
 class MercuryRestartSource(PackingSource):
@@ -120,7 +109,7 @@ class MercuryRestartSource(PackingSource):
                 box[d], box[d + 2] = r.periodic[axis]
         periodic = (tuple(bool(v) for v in params.periodic) if params.periodic is not None
                     else (0 in r.periodic, c in r.periodic))
-        gamma = lees_edwards_shear(r, path) if c == 1 else 0.0
+        tilt = lees_edwards_tilt(r) if c == 1 and periodic[1] else 0.0
         centers = r.positions[:, [0, c]].copy()
         prov = {"file": str(path), "source": self.name, "time": r.time, "plane": params.plane,
                 "format": f"MercuryDPM restart ({r.layout}, version {r.version})",
@@ -128,26 +117,18 @@ class MercuryRestartSource(PackingSource):
         if parallel:
             prov["walls_parallel_to_plane"] = parallel
         fields = self._interactions(r, c, wall_index, path, prov)
-        if gamma:
-            y0 = r.lees_edwards["down"]
-            centers[:, 0] -= gamma * (centers[:, 1] - y0)
-            if fields.get("contact_points") is not None:
-                cp = fields["contact_points"]
-                cp[:, 0] -= gamma * (cp[:, 1] - y0)
-            centers[:, 0] = box[0] + np.mod(centers[:, 0] - box[0], box[2] - box[0])
-            prov["lees_edwards"] = {"shift": r.lees_edwards["shift"], "shear": gamma}
-            prov["warnings"].append(
-                f"Lees-Edwards cell with shift {r.lees_edwards['shift']:g}: read on an "
-                f"unsheared torus by the affine map x' = x - γ (y - {y0:g}), γ = {gamma:.4g}; "
-                f"branch vectors are distorted by at most that fraction")
-        elif r.lees_edwards is not None:
-            prov["lees_edwards"] = {"shift": r.lees_edwards["shift"], "shear": 0.0}
+        if r.lees_edwards is not None:
+            ly = r.lees_edwards["up"] - r.lees_edwards["down"]
+            prov["lees_edwards"] = {"shift": r.lees_edwards["shift"], "tilt": tilt,
+                                    "shear": tilt / ly if ly > 0 else 0.0}
         okbox = box[2] > box[0] and box[3] > box[1]
         if any(periodic) and not okbox:
             raise fail(path, "periodic boundaries need a box with max > min")
+        if tilt and okbox:     # grains into the cell's rectangle (a fundamental domain)
+            centers = PeriodicBox.from_box(box, periodic, tilt).wrap(centers)
         packing = Packing(centers=centers, radii=r.radii, box=tuple(box) if okbox else None,
                           periodic=periodic, walls=tuple(walls), mu=params.mu,
-                          provenance=prov, **fields)
+                          provenance=prov, tilt=tilt if okbox else 0.0, **fields)
         return planar(packing, r.positions[:, 3 - c], params, "xyz"[3 - c])
 
     @staticmethod

@@ -180,18 +180,17 @@ def test_a_lees_edwards_cell_reads_its_grains_and_contacts(tmp_path):
     assert p.periodic == (True, True) and p.box == (0.0, 0.0, 15.0, 15.0)
     net = build_network(p)
     assert net.euler_ok and net.N_C + len(net.wall_pairs) <= 406
-    # a shift that leaves an offset of 0.015 across the top: read by the stated shear
-    (tmp_path / "le.restart").write_text(path.read_text().replace("shift 60 ", "shift 60.015 "))
-    q = load(MercuryRestartSource, tmp_path, restart="le.restart")
-    gamma = 0.015 / 15
-    assert q.provenance["lees_edwards"]["shear"] == pytest.approx(gamma)
-    x = np.mod(raw["xy"][:, 0] - gamma * raw["xy"][:, 1], 15.0)
-    np.testing.assert_allclose(q.centers[:, 0], x, atol=1e-9)
-    assert "affine map x' = x - γ (y - 0)" in q.provenance["warnings"][0]
-    (tmp_path / "big.restart").write_text(path.read_text().replace("shift 60 ", "shift 67.5 "))
-    with pytest.raises(PackingError, match=r"big\.restart: line \d+: the Lees-Edwards cell is "
-                                           r"sheared: .* offset δ = -7\.5 .* γ = δ / L_y = -0\.5"):
-        load(MercuryRestartSource, tmp_path, restart="big.restart")
+    # a shift that leaves an offset δ across the top (modulo the width): a tilted cell, the
+    # lattice (15, 0), (δ, 15); the grains stay where the file puts them
+    for shift, delta in (("60.015", 0.015), ("67.5", -7.5)):
+        (tmp_path / "le.restart").write_text(path.read_text().replace("shift 60 ",
+                                                                      f"shift {shift} "))
+        q = load(MercuryRestartSource, tmp_path, restart="le.restart")
+        assert q.tilt == pytest.approx(delta, abs=1e-9)
+        assert q.provenance["lees_edwards"]["shear"] == pytest.approx(delta / 15)
+        np.testing.assert_allclose(q.centers, p.centers, atol=1e-12)
+        assert q.periodic_box.minimum_image(np.array([0.0, 15.0])) == pytest.approx(
+            [-delta, 0.0])                    # (0, L_y) is b - (δ, 0): its image is (-δ, 0)
 
 
 def test_the_old_restart_version_layout_is_read(tmp_path):
