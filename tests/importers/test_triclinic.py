@@ -19,6 +19,7 @@ from stressgeo_plugins.sources.lammps_data import LammpsDataSource
 from workbench import Context
 from workbench.errors import PackingError
 from workbench.geometry.periodic import NeighbourSearch, PeriodicBox
+from workbench.grains.coarse_grain import SmoothField, make_kernel
 from workbench.grains.network import build_network, contacts_from_geometry
 
 LX, LY, XY = 6.0, 4.0, 2.0
@@ -36,7 +37,7 @@ def images(c: np.ndarray) -> tuple[list[tuple[int, int]], dict]:
     pairs, branch = [], {}
     for i in range(len(c)):
         for j in range(i + 1, len(c)):
-            d = min((c[j] - c[i] + n * a + m * b for n, m in product((-1, 0, 1), repeat=2)),
+            d = min((c[j] - c[i] + n * a + m * b for n, m in product(range(-2, 3), repeat=2)),
                     key=lambda v: float(np.hypot(*v)))
             if np.hypot(*d) <= 2 * R:
                 pairs.append((i, j))
@@ -113,8 +114,9 @@ def test_listed_contact_across_the_tilted_top_is_a_real_contact(tmp_path):
 
 
 def test_tilted_neighbour_search_and_wrap_match_a_plain_search():
-    """Random points in a strongly sheared cell: every pair within r (plain search over lattice
-    images) and nothing else; wrapped points stay on their lattice orbit."""
+    """Random points in a strongly sheared cell: every pair (and every point near a query)
+    within r of a plain search over lattice images, and nothing else; wrapped points stay on
+    their lattice orbit."""
     rng = np.random.default_rng(3)
     box = PeriodicBox.from_box((1.0, -2.0, 1.0 + LX, -2.0 + LY), (True, True), -2.7)
     s = rng.random((300, 2))
@@ -122,19 +124,58 @@ def test_tilted_neighbour_search_and_wrap_match_a_plain_search():
     r = 0.6
     d = pts[None, :, :] - pts[:, None, :]
     best = np.full(d.shape[:2], np.inf)
-    for n, m in product((-1, 0, 1), repeat=2):
+    for n, m in product(range(-2, 3), repeat=2):
         e = d + n * np.array([LX, 0]) + m * np.array([-2.7, LY])
         best = np.minimum(best, np.hypot(e[..., 0], e[..., 1]))
     i, j = np.nonzero(np.triu(best <= r, 1))
-    got = NeighbourSearch(pts, box, r).pairs(r)
+    search = NeighbourSearch(pts, box, r)
+    got = search.pairs(r)
     assert sorted(map(tuple, np.sort(got, 1).tolist())) == list(zip(i.tolist(), j.tolist(),
                                                                       strict=True))
+    # queries against the points: near (one radius) and ball (a radius per query)
+    qs, radii = pts[:40] + 0.3, np.linspace(0.2, 0.8, 40)
+    e = pts[None, :, :] - qs[:, None, :]
+    dq = np.full(e.shape[:2], np.inf)
+    for n, m in product(range(-2, 3), repeat=2):
+        f = e + n * np.array([LX, 0]) + m * np.array([-2.7, LY])
+        dq = np.minimum(dq, np.hypot(f[..., 0], f[..., 1]))
+    a, b = search.near(qs, r)
+    assert sorted(zip(a.tolist(), b.tolist(), strict=True)) == sorted(
+        zip(*(k.tolist() for k in np.nonzero(dq <= r)), strict=True))
+    balls = search.ball(qs, radii)
+    assert [sorted(x) for x in balls] == [np.flatnonzero(row <= rr).tolist()
+                                          for row, rr in zip(dq, radii, strict=True)]
     w = box.wrap(pts)
     assert np.all((w[:, 0] >= 1.0) & (w[:, 0] < 1.0 + LX) & (w[:, 1] >= -2.0)
                   & (w[:, 1] < -2.0 + LY))
     k = np.round((w[:, 1] - pts[:, 1]) / LY)           # w = pts + n a + k b, n an integer
     n = (w[:, 0] - pts[:, 0] - k * -2.7) / LX
     np.testing.assert_allclose(n, np.round(n), atol=1e-9)
+
+
+def test_coarse_graining_on_a_tilted_cell_is_periodic_and_sums_every_image():
+    """A kernel sum on the sheared torus equals the plain sum over the sites' lattice images,
+    and is the same at x, x + a and x + b (b = (xy, L_y))."""
+    rng = np.random.default_rng(5)
+    lx, ly, xy = 12.0, 10.0, 3.0
+    sites = rng.random((400, 2)) * [lx, ly]
+    vals = rng.standard_normal(400)
+    kernel = make_kernel("lucy", 1.2)
+    f = SmoothField(sites, vals, np.ones(400), kernel, box=(0, 0, lx, ly),
+                    periodic=(True, True), tilt=xy)
+    x = rng.random((30, 2)) * [lx, ly]
+    A, _, _, B, _, _ = f.sums(x, derivatives=False)
+    plain = np.zeros(30)
+    for n, m in product(range(-2, 3), repeat=2):
+        img = sites + n * np.array([lx, 0.0]) + m * np.array([xy, ly])
+        d = x[:, None, :] - img[None, :, :]
+        W, _, _ = kernel.radial((d ** 2).sum(-1), False)
+        plain += W @ vals
+    np.testing.assert_allclose(A[:, 0], plain, rtol=1e-10, atol=1e-12)
+    for shift in ([lx, 0.0], [xy, ly], [lx - xy, -ly]):          # a, b, a - b
+        A2, _, _, B2, _, _ = f.sums(x + shift, derivatives=False)
+        np.testing.assert_allclose(A2, A, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(B2, B, rtol=1e-10)
 
 
 @pytest.mark.parametrize("fmt", ["dump", "data"])

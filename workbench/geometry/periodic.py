@@ -152,9 +152,19 @@ class NeighbourSearch:
         return self.box is not None and bool(self.box.tilt)
 
     def _within(self, a: np.ndarray, b: np.ndarray, r) -> np.ndarray:
-        """Whether the true minimum-image distance of a[k] and b[k] is at most r."""
+        """Whether the distance of a[k] and b[k] on the torus is at most r. The search radius
+        may exceed half the cell, where :meth:`PeriodicBox.minimum_image` need not give the
+        shortest image: the images one lattice step around it are checked too."""
         d = self.box.minimum_image(b - a)
-        return np.hypot(d[..., 0], d[..., 1]) <= r
+        lx, ly = self.box.lengths
+        best = np.hypot(d[..., 0], d[..., 1])
+        for n in (-1, 0, 1):
+            for m in (-1, 0, 1):
+                if (n or m) and (np.isfinite(lx) or not n):
+                    e = d + (n * (lx if np.isfinite(lx) else 0.0) + m * self.box.tilt,
+                             m * ly)
+                    best = np.minimum(best, np.hypot(e[..., 0], e[..., 1]))
+        return best <= r
 
     def pairs(self, r: float) -> np.ndarray:
         """Index pairs (P, 2), i < j, of the points closer than r."""
@@ -182,12 +192,14 @@ class NeighbourSearch:
         queries = np.asarray(queries, dtype=float)
         if not self._tilted:
             return self.tree.query_ball_point(self._to_tree(queries), r)
+        # candidates within the stretched radius on the unsheared image, then the true
+        # minimum-image distances of all of them at once, split back per query
         rq = np.broadcast_to(np.asarray(r, dtype=float), (len(queries),))
         near = self.tree.query_ball_point(self._to_tree(queries), rq * self.box.stretch)
-        counts = np.fromiter((len(n) for n in near), np.int64, len(near))
-        flat = np.fromiter((k for n in near for k in n), np.int64, int(counts.sum()))
+        counts = np.array([len(n) for n in near], np.int64)
+        flat = (np.concatenate([np.asarray(n, np.int64) for n in near]) if counts.sum()
+                else np.zeros(0, np.int64))
         q = np.repeat(np.arange(len(queries)), counts)
         ok = self._within(queries[q], self.points[flat], rq[q])
-        parts = np.split(flat, np.cumsum(counts)[:-1])
-        keep = np.split(ok, np.cumsum(counts)[:-1])
-        return [p[k].tolist() for p, k in zip(parts, keep, strict=True)]
+        cuts = np.cumsum(np.bincount(q[ok], minlength=len(queries)))[:-1]
+        return [part.tolist() for part in np.split(flat[ok], cuts)]
