@@ -12,8 +12,7 @@ LAMMPS printed for each state (kinetic energy, largest net force over the mean c
 pressure tensor, wall forces), the wall-clock and CPU seconds of the run, and facts counted
 from the files with numpy (grains, area fraction, z, force balance per grain, tensile normal
 forces). Kinds (``KINDS``): ``periodic-iso``, ``periodic-biaxial``,
-``walled-iso``, ``walled-shear``, ``periodic-shear`` (a tilted, triclinic cell); the loads act
-on the walled kinds only (they need a top wall).
+``walled-iso``, ``walled-shear``; the loads act on the walled kinds only (they need a top wall).
 A packing whose ``summary.json`` exists is skipped (delete the folder to redo it).
 """
 
@@ -41,9 +40,9 @@ PRESSURE = 5.0
 KINDS = {
     "periodic-iso": (False, 0.0),
     "periodic-biaxial": (False, 0.05),
+    "periodic-shear": (False, 0.10),      # a tilted (triclinic) cell: lammps_inputs.periodic_shear
     "walled-iso": (True, 0.0),
     "walled-shear": (True, 0.10),
-    "periodic-shear": (False, 0.10),
 }
 #: load size: a fraction of the top wall's force P L (point, patch, traction; L the width of
 #: the jammed box at area fraction 0.8) or of P per grain (wave)
@@ -117,7 +116,9 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     width = (area / 0.80) ** 0.5                  # the load scale: about the jammed width
     amps = {ld: LOAD_SIZE[ld] * PRESSURE * (width if ld != "wave" else 1.0) for ld in loads}
     deck = (decks.walled(n, s, PRESSURE, param, mat, decks.loads(loads, amps, mat)) if walls
-            else periodic_deck(kind, n, s, param, mat))
+            else decks.periodic(n, s, PRESSURE, param, mat))
+    if kind == "periodic-shear":
+        deck = decks.periodic_shear(n, s, PRESSURE, param, mat)
     lines, sec = run_deck(lmp, folder, "base", deck)
     found = {ln.split()[1]: ln for ln in lines if ln.startswith("STATE ")}
     states = {name: state_numbers([ln]) for name, ln in found.items()}
@@ -148,13 +149,6 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     tmp.write_text(json.dumps(summary, indent=1) + "\n")
     tmp.replace(folder / "summary.json")
     return summary
-
-
-def periodic_deck(kind: str, n: int, s: int, param: float, mat: decks.Material) -> str:
-    """The deck of a periodic kind: simple shear of a tilted cell, or biaxial/isotropic."""
-    if kind == "periodic-shear":
-        return decks.periodic_shear(n, s, PRESSURE, param, mat)
-    return decks.periodic(n, s, PRESSURE, param, mat)
 
 
 def stored(name: str) -> bool:
