@@ -150,8 +150,6 @@ def periodic(n: int, seed: int, pressure: float, strain_y: float, mat: Material)
     ``pressure`` (press/berendsen, couple xy); with ``strain_y`` > 0 the box is then shortened
     in y by that engineering strain at a constant lateral pressure (biaxial compression,
     anisotropic fabric); relaxed at a fixed box and dumped as ``base``."""
-    area = pi / 4 * n * mat.mean_d2
-    l0, l1 = (area / 0.25) ** 0.5, (area / 0.75) ** 0.5
     p = f"{pressure:g}"
     biax = ""
     if strain_y > 0:
@@ -162,6 +160,16 @@ run             {round(strain_y / 1e-3 / mat.dt)}
 unfix           squeeze
 unfix           baro
 """
+    return _periodic_compressed(n, seed, pressure, mat) + biax + _relax_and_dump("base", mat,
+                                                                                 walls=False)
+
+
+def _periodic_compressed(n: int, seed: int, pressure: float, mat: Material) -> str:
+    """A periodic box of ``n`` disks: a gas (area fraction 0.25) squeezed to 0.75, then at the
+    isotropic pressure ``pressure`` (press/berendsen, couple xy)."""
+    area = pi / 4 * n * mat.mean_d2
+    l0, l1 = (area / 0.25) ** 0.5, (area / 0.75) ** 0.5
+    p = f"{pressure:g}"
     return (_head("p p p") + f"""region          box block 0 {l0:.12g} 0 {l0:.12g} -0.5 0.5 units box
 create_box      1 box
 """ + _grains(n, seed, mat, "NULL") + _setup(mat) + f"""thermo_style    custom step ke press pxx pyy lx ly c_fmax
@@ -172,7 +180,33 @@ unfix           squeeze
 fix             baro all press/berendsen x {p} {p} 1.0 y {p} {p} 1.0 couple xy modulus 200.0 dilate all
 run             60000
 unfix           baro
-""" + biax + _relax_and_dump("base", mat, walls=False))
+""")
+
+
+def periodic_shear(n: int, seed: int, pressure: float, shear: float, mat: Material) -> str:
+    """As ``periodic`` up to the isotropic state, then simple shear of the periodic cell: the
+    box turned triclinic and its tilt xy raised at the engineering shear rate 1e-3 until xy =
+    ``shear`` times the initial y length, with y at the pressure ``pressure`` and x fixed
+    (``fix deform/pressure``: ``xy erate`` and a proportional pressure controller on y;
+    press/berendsen refuses a triclinic box); then the tilt is held while the controller
+    keeps y at the pressure 20 000 steps (the stress of the moving packing is partly dynamic:
+    without this the relaxation at a fixed box lost 20 % of the pressure); relaxed at the
+    fixed tilted box and dumped as ``base``. The grains are remapped affinely (``remap x``): with ``remap v`` they carry the
+    shear's velocity profile, which meets images at rest when the shear stops (2000 disks:
+    the relaxation then lost 60 % of the pressure)."""
+    p = f"{pressure:g}"
+    rate, settle = 1.0e-3, 20000
+    return _periodic_compressed(n, seed, pressure, mat) + f"""# simple shear: tilt xy at the engineering rate {rate:g} to {shear:g} of ly, y at pressure {p}
+change_box      all triclinic
+thermo_style    custom step ke press pxx pyy pxy lx ly xy c_fmax
+fix             shear all deform/pressure 1 xy erate {rate:g} y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap x
+run             {round(shear / rate / mat.dt)}
+unfix           shear
+# the tilt held, y at the pressure {p} while the shear's dynamic stress decays
+fix             settle all deform/pressure 1 y pressure {p} 0.01 normalize/pressure yes max/rate {rate:g} remap x
+run             {settle}
+unfix           settle
+""" + _relax_and_dump("base", mat, walls=False)
 
 
 def _compress(pressure: float, rate: float, nmax: int, settle: int, mat: Material,

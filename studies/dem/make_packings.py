@@ -40,6 +40,7 @@ PRESSURE = 5.0
 KINDS = {
     "periodic-iso": (False, 0.0),
     "periodic-biaxial": (False, 0.05),
+    "periodic-shear": (False, 0.10),      # a tilted (triclinic) cell: lammps_inputs.periodic_shear
     "walled-iso": (True, 0.0),
     "walled-shear": (True, 0.10),
 }
@@ -116,6 +117,8 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     amps = {ld: LOAD_SIZE[ld] * PRESSURE * (width if ld != "wave" else 1.0) for ld in loads}
     deck = (decks.walled(n, s, PRESSURE, param, mat, decks.loads(loads, amps, mat)) if walls
             else decks.periodic(n, s, PRESSURE, param, mat))
+    if kind == "periodic-shear":
+        deck = decks.periodic_shear(n, s, PRESSURE, param, mat)
     lines, sec = run_deck(lmp, folder, "base", deck)
     found = {ln.split()[1]: ln for ln in lines if ln.startswith("STATE ")}
     states = {name: state_numbers([ln]) for name, ln in found.items()}
