@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 #: the stored DEM packings of studies/dem (seed 1 of each kind, each load), the shipped LAMMPS
 #: packing, the dense LP packings and the synthetic network
-CASES = ("dem-periodic-iso", "dem-periodic-biaxial", "dem-walled-iso", "dem-walled-iso-point",
-         "dem-walled-iso-patch", "dem-walled-iso-traction", "dem-walled-iso-wave",
-         "dem-walled-shear", "discrete-dem", "discrete-dense", "discrete-uniaxial",
+CASES = ("dem-periodic-iso", "dem-periodic-biaxial", "dem-periodic-shear", "dem-walled-iso",
+         "dem-walled-iso-point", "dem-walled-iso-patch", "dem-walled-iso-traction",
+         "dem-walled-iso-wave", "dem-walled-shear", "discrete-dem", "discrete-dense", "discrete-uniaxial",
          "discrete-dense-point-load", "discrete-point-load", "discrete-windows-synthetic")
 BASES = ("uniform", "isotropic", "mean_fabric")
 SWEEP = ROOT / "cases" / "sweeps" / "grains-vs-continuum.sweep.toml"
