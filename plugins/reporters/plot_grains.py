@@ -103,8 +103,12 @@ def network_figure(result, width_in: float = 11.0, cmaps: dict | None = None):
                                           zorder=2))
     else:
         ax.scatter(*c[rattlers].T, s=6, color=RATTLER_COLOUR, zorder=2)
-    for wall in packing.walls:
-        _draw_wall(ax, wall, (x0, y0, x1, y1))
+    for k, wall in enumerate(packing.walls):
+        if wall.profiled and packing.contact_points is not None:   # not a line: its contacts
+            at = packing.contact_points[packing.contacts[:, 1] == -1 - k]
+            ax.plot(at[:, 0], at[:, 1], "s", ms=3, color=WALL_COLOUR, zorder=4)
+        elif not wall.profiled:
+            _draw_wall(ax, wall, (x0, y0, x1, y1))
     if result.domain is not None:
         draw_outline(ax, result.domain)
     handles = [Line2D([], [], color=cmap(k), lw=6, alpha=0.7,

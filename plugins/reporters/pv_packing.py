@@ -100,7 +100,7 @@ def network_figure(result, width_px: int, cmaps: dict | None = None):
     else:
         chains = tubes.tube(radius=r0, n_sides=4 if big else 6, capping=False)
     p.add_mesh(chains, color="black", lighting=False, render=False)
-    for wall in packing.walls:
+    for wall in (w for w in packing.walls if not w.profiled):    # a profile is not a line
         p.add_mesh(_polylines(pv, [_wall_line(wall, (x0, y0, x1, y1))], 0.03),
                    color=WALL_COLOUR, line_width=4, render=False)
     if result.domain is not None:

@@ -11,9 +11,20 @@ recipe is a dump of ``id`` and ``f_ID[*]`` for each wall fix, at the atom dump's
 (optionally only the touching atoms: ``variable touch atom f_floor[1]`` and ``dump_modify
 walls thresh v_touch > 0``). Each fix's columns are found by name (``f_ID[1]``, ``[2]``,
 ``[3]``, ``[5]``, ``[6]``); every (fix, plane) pair becomes one straight Wall named after the
-fix, with the inward normal from the contact point towards the atoms. Only plane walls
-(``xplane``, ``yplane``) are read: contacts whose points do not lie on one line x = c or y = c
-are refused.
+fix, with the inward normal from the contact point towards the atoms. Plane walls
+(``xplane``, ``yplane``, a plane region) are read so: contacts whose points do not lie on one
+line x = c or y = c are refused, unless their fix is named in ``profiled``.
+
+Profiled walls (``[packing] profiled_walls = ["ID", ...]``): a ``fix wall/gran/region`` on a
+region whose surface is not one line (a stepped block, a cylinder: a platen with a profile).
+Each of its contacts keeps its own contact point, and its normal is the unit vector from the
+atom's centre towards that point (the wall force of a disk acts along it); the fix becomes one
+profiled Wall named ``fix ID (profiled)`` at the contacts' mean point and mean facing. LAMMPS
+keeps one contact per atom and fix, so a profile should be convex towards the grains (a block,
+a cylinder) or split into fixes, one per convex piece. A named fix that a dump does not have
+is not used (one list serves the states of a study with and without the platen), a name that
+is a column (``f_ID[1]``, ``f_ID``) rather than a fix ID is refused, and so is a contact point
+at its atom's centre (no normal).
 """
 
 from __future__ import annotations
@@ -56,20 +67,27 @@ def wall_fixes(fr: DumpFrame, path: Path) -> dict[str, dict[int, int]]:
     return fixes
 
 
-def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dict) -> dict:
+def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dict,
+               profiled: tuple[str, ...] = ()) -> dict:
     """Wall contact entries (grain, -1 - wall), forces on the grains, points, normals and the
-    walls of the frame at the atom frame's timestep."""
+    walls of the frame at the atom frame's timestep; the fixes in ``profiled`` are surfaces
+    with a profile (one profiled wall each, contacts with their own points and normals)."""
     fr = frame_at(frames, atoms["timestep"], path, "wall-contact dump")
     if fr.section != "ATOMS":
         raise fail(path, "expected a per-atom dump (ITEM: NUMBER OF ATOMS) of the wall fixes",
                    fr.start + 3)
     fixes = wall_fixes(fr, path)
+    column = [f for f in profiled if f not in fixes and f.startswith("f_")]
+    if column:
+        raise fail(path, f"[packing] profiled_walls names {column[0]!r}, a column; expected "
+                         f"the fix ID of columns f_ID[*], e.g. {next(iter(fixes))!r}",
+                   fr.data_start)
     data = frame_block(lines, fr, path, "atom")
     first = fr.data_start + 1
     ids = integer_column(data[:, fr.columns.index("id")], "id", path, first)
     grain = map_ids(ids, atoms["ids"], path, first, "this wall-contact line")
     c, r = atoms["centers"], atoms["radii"]
-    rows_g, forces, points, walls, wall_of = [], [], [], [], []
+    rows_g, forces, points, walls, wall_of, normals = [], [], [], [], [], []
     for fid, col in fixes.items():
         on = data[:, col[1]] != 0
         if not on.any():
@@ -78,6 +96,14 @@ def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dic
         f = data[on][:, [col[2], col[3]]]
         p = data[on][:, [col[5], col[6]]]
         inward = c[g] - p
+        if fid in profiled:
+            walls.append(_profiled_wall(fid, inward, p, path, first + np.nonzero(on)[0]))
+            dist = np.hypot(inward[:, 0], inward[:, 1])
+            for v, at in ((g, rows_g), (f, forces), (p, points),
+                          (np.full(len(g), len(walls) - 1), wall_of),
+                          (-inward / dist[:, None], normals)):
+                at.append(v)
+            continue
         axis = np.argmax(np.abs(inward), axis=1)
         side = np.sign(inward[np.arange(len(g)), axis])
         level = p[np.arange(len(g)), axis]
@@ -86,8 +112,10 @@ def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dic
         if off.any():
             k = int(np.nonzero(on)[0][np.argmax(off)])
             raise fail(path, f"fix {fid!r}: this contact point does not lie straight below or "
-                             "beside the atom's centre; only plane walls (xplane, yplane) are "
-                             "read", first + k)
+                             "beside the atom's centre, so it is not on a plane wall (xplane, "
+                             "yplane); a wall with a profile (fix wall/gran/region on a curved "
+                             f"or stepped region) is read with [packing] profiled_walls = "
+                             f"[\"{fid}\"]", first + k)
         scale = max(float(np.abs(level).max()), 1.0)
         key = np.stack([axis, side, np.round(level / (1e-6 * scale))], 1)
         uniq, inv = np.unique(key, axis=0, return_inverse=True)
@@ -101,13 +129,30 @@ def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dic
             rows_g.append(g[sel])
             forces.append(f[sel])
             points.append(p[sel])
+            normals.append(np.tile(-np.array(normal), (int(sel.sum()), 1)))
     if not walls:
         z = np.zeros((0, 2))
         return {"contacts": np.zeros((0, 2), np.int64), "forces": z, "contact_points": z,
                 "normals": z, "walls": ()}
     g = np.concatenate(rows_g)
-    p = np.concatenate(points)
     wk = np.concatenate(wall_of)
-    n = np.array([walls[k].normal for k in wk])
     return {"contacts": np.stack([g, -1 - wk], 1), "forces": np.concatenate(forces),
-            "contact_points": p, "normals": -n, "walls": tuple(walls)}
+            "contact_points": np.concatenate(points), "normals": np.concatenate(normals),
+            "walls": tuple(walls)}
+
+
+def _profiled_wall(fid: str, inward: np.ndarray, points: np.ndarray, path: Path,
+                   lines: np.ndarray) -> Wall:
+    """The profiled wall of one fix, at its contacts' mean point and mean inward facing."""
+    dist = np.hypot(inward[:, 0], inward[:, 1])
+    zero = dist <= 1e-12 * max(float(np.abs(points).max()), 1.0)
+    if zero.any():
+        raise fail(path, f"fix {fid!r} (profiled_walls): this contact point is the atom's "
+                         "centre, so the contact has no normal; expected a point on the "
+                         "wall's surface, about a radius from the centre",
+                   int(lines[np.argmax(zero)]))
+    mean = (inward / dist[:, None]).mean(axis=0)
+    facing = mean / np.hypot(*mean) if np.hypot(*mean) > 1e-9 else np.array([0.0, 1.0])
+    at = points.mean(axis=0)
+    return Wall(f"fix {fid} (profiled)", (float(at[0]), float(at[1])),
+                (float(facing[0]), float(facing[1])), profiled=True)

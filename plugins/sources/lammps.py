@@ -27,6 +27,9 @@ The ``z`` column is checked for planarity (a 3D dump is refused, or cut to ``sla
 Wall contacts (``walls``): a ``dump custom`` of ``id`` and the per-atom array of ``fix
 wall/gran ... contacts`` (LAMMPS manual fix_wall_gran: column 1 the contact flag, 2-4 the force
 the wall exerts, 5-7 the contact point), written as ``f_ID[*]``; see :mod:`._lammps_walls`.
+Plane walls are found from the contact points; ``profiled_walls = ["ID"]`` names the fixes
+whose surface has a profile (``fix wall/gran/region`` on a stepped or curved region, a platen):
+their contacts keep their own points, with normals from the atom's centre to the point.
 """
 
 from __future__ import annotations
@@ -101,6 +104,9 @@ class DumpParams(SlabParams):
 
 class LammpsParams(DumpParams):
     columns: LocalColumns | None = None
+    #: fix IDs of the walls dump whose surface has a profile (not one line): their contacts
+    #: keep their own points and normals (see _lammps_walls)
+    profiled_walls: list[str] = []
 
 
 _DEFAULT_NAMES = {"id1": ("id1", "patom1", "atom1"), "id2": ("id2", "patom2", "atom2"),
@@ -222,11 +228,15 @@ class LammpsDumpSource(PackingSource):
         if params.contacts is None and params.columns is not None:
             raise fail(context.resolve(params.atoms), "[packing.columns] maps local-dump "
                        "columns, but no contacts file is given (contacts = ...)")
+        if params.profiled_walls and params.walls is None:
+            raise fail(context.resolve(params.atoms), "[packing] profiled_walls names wall "
+                       "fixes, but no wall-contact dump is given (walls = ...)")
+        profiled = tuple(params.profiled_walls)
         return load_dump_series(
             self.name, params, context,
             lambda local, a: read_local(local[1], local[2], local[0], a["timestep"], a["ids"],
                                         params.columns),
-            lambda walls, a: read_walls(walls[1], walls[2], walls[0], a))
+            lambda walls, a: read_walls(walls[1], walls[2], walls[0], a, profiled))
 
 
 def load_dump_series(name: str, params, context: Context, pairs_of, walls_of) -> Packing:

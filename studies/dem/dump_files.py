@@ -86,38 +86,59 @@ def response_contacts(base: Path, loaded: Path, out: Path, frame: Path | None = 
 
 
 def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = None,
-                   atoms: Path | None = None) -> int:
+                   atoms: Path | None = None, profiled: tuple[str, ...] = (),
+                   state_atoms: tuple[Path, Path] | None = None) -> int:
     """Write the loaded minus the base wall forces per atom (``fix wall/gran contacts``
     columns): flag 1 where either state touches a wall, the contact point of the state that
     touches (the walls do not move between the two), force the difference; the header of
-    ``frame`` (default ``base``). With ``atoms`` (the configuration the response is read
-    with), a contact point lies straight below or above its atom's centre there (the walls
-    are the planes y = const)."""
+    ``frame`` (default ``base``). A fix that only one state has counts as untouched in the
+    other. With ``atoms`` (the configuration the response is read with), a contact point lies
+    straight below or above its atom's centre there (the walls are the planes y = const),
+    except for the fixes in ``profiled`` (a surface with a profile): their contact points are
+    moved with their atoms from the state that touches (``state_atoms``: the atom dumps of
+    ``base`` and ``loaded``) to ``atoms``, so each keeps its offset from the centre."""
     hb, cb, _ = read_dump(base)
     hl, cl, _ = read_dump(loaded)
     hb = read_dump(frame)[0] if frame is not None else hb
     ids = np.union1d(cb["id"], cl["id"]).astype(np.int64)
-    names = [c for c in cl if c != "id"]
+    names = [c for c in cl if c != "id"] + [c for c in cb if c != "id" and c not in cl]
     out_cols: dict[str, np.ndarray] = {"id": ids}
     rows_b = np.searchsorted(ids, cb["id"].astype(np.int64))
     rows_l = np.searchsorted(ids, cl["id"].astype(np.int64))
-    for fix in sorted({c.split("[")[0] for c in names}):
+    for fix in sorted({c.split("[")[0] for c in names}, key=lambda f: names.index(f + "[1]")):
         col = {k: f"{fix}[{k}]" for k in range(1, 9)}
         vb = np.zeros((len(ids), 8))
         vl = np.zeros((len(ids), 8))
-        vb[rows_b] = np.stack([cb[col[k]] for k in range(1, 9)], 1)
-        vl[rows_l] = np.stack([cl[col[k]] for k in range(1, 9)], 1)
+        if col[1] in cb:
+            vb[rows_b] = np.stack([cb[col[k]] for k in range(1, 9)], 1)
+        if col[1] in cl:
+            vl[rows_l] = np.stack([cl[col[k]] for k in range(1, 9)], 1)
         touch_b, touch_l = vb[:, 0] != 0, vl[:, 0] != 0
         v = np.where(touch_l[:, None], vl, vb)          # flag, point and radius
         v[:, 0] = (touch_b | touch_l).astype(float)
         v[:, 1:4] = vl[:, 1:4] - vb[:, 1:4]
-        if atoms is not None:
-            _, ca, _ = read_dump(atoms)
-            v[:, 4] = ca["x"][np.searchsorted(ca["id"].astype(np.int64), ids)]
+        if atoms is not None and fix in profiled:
+            if state_atoms is None:
+                raise ValueError("profiled wall fixes need the atom dumps of both states")
+            to = _positions(atoms, ids)
+            move = np.where(touch_l[:, None], to - _positions(state_atoms[1], ids),
+                            to - _positions(state_atoms[0], ids))
+            lx = np.subtract(*read_dump(atoms)[2][0][::-1])
+            move[:, 0] -= lx * np.round(move[:, 0] / lx)   # x is periodic
+            v[:, 4:6] += np.where((touch_b | touch_l)[:, None], move, 0.0)
+        elif atoms is not None:
+            v[:, 4] = _positions(atoms, ids)[:, 0]
         for k in range(1, 9):
             out_cols[col[k]] = v[:, k - 1]
     write_dump(out, hb, out_cols, integer=("id",))
     return len(ids)
+
+
+def _positions(atoms: Path, ids: np.ndarray) -> np.ndarray:
+    """(x, y) of the atoms ``ids`` in an atom dump."""
+    _, ca, _ = read_dump(atoms)
+    at = np.searchsorted(ca["id"].astype(np.int64), ids)
+    return np.stack([ca["x"][at], ca["y"][at]], 1)
 
 
 def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
@@ -151,7 +172,7 @@ def grain_facts(atoms: Path, contacts: Path, walls: Path | None = None,
     if walls is not None:
         _, w, _ = read_dump(walls)
         gw = np.searchsorted(ids[order], w["id"].astype(np.int64))
-        for fix in ("f_wbot", "f_wtop"):
+        for fix in sorted({c.split("[")[0] for c in w if c.endswith("[1]")}):
             on = w[f"{fix}[1]"] != 0
             fw = np.stack([w[f"{fix}[2]"], w[f"{fix}[3]"]], 1)[on]
             np.add.at(net, gw[on], fw)

@@ -112,14 +112,18 @@ compute         wb all reduce sum f_wbot[3]
 """
 
 
-def _relax_and_dump(state: str, mat: Material, walls: bool) -> str:
+def _relax_and_dump(state: str, mat: Material, walls: bool, extra: tuple[str, ...] = ()
+                    ) -> str:
+    """Relax at fixed walls and dump ``state``; ``extra`` names further wall fixes (with
+    ``contacts``) whose arrays go into the ``.walls`` dump after the floor and the top wall."""
     cols = "step ke c_fmax c_fmean v_fres pxx pyy pxy lx ly"
     cols += " v_ytop c_wt[1] c_wt[2] c_wb" if walls else ""
     vals = " ".join(f"$({c}:%.12g)" for c in cols.split()) + ("" if walls else " $(ly) 0 0 0")
     wall_dump = ""
     if walls:
-        wall_dump = f"""variable        touch atom f_wbot[1]+f_wtop[1]
-dump            walls all custom 1 {state}.walls id f_wbot[*] f_wtop[*]
+        fixes = ("wbot", "wtop", *extra)
+        wall_dump = f"""variable        touch atom {"+".join(f"f_{w}[1]" for w in fixes)}
+dump            walls all custom 1 {state}.walls id {" ".join(f"f_{w}[*]" for w in fixes)}
 dump_modify     walls thresh v_touch > 0 format float %.10g sort id
 """
     return f"""# damped relaxation, box and walls fixed, until max |net force| < ftol x mean |f|
@@ -281,8 +285,11 @@ variable        dy equal ${dyf}
 """ + sh + _relax_and_dump("base", mat, walls=True) + load_text)
 
 
-#: the loads applied to a walled base state (extra forces on the grains under the top wall)
-LOADS = ("point", "patch", "traction", "wave")
+#: the loads applied to a walled base state: extra forces on the grains under the top wall,
+#: and a rigid platen with a stepped profile (``platen``)
+LOADS = ("point", "patch", "traction", "wave", "platen")
+#: width of the platen's step, a fraction of the box width
+PLATEN_WIDTH = 0.2
 
 
 def loads(names: list[str], amplitudes: dict[str, float], mat: Material) -> str:
@@ -299,6 +306,9 @@ def loads(names: list[str], amplitudes: dict[str, float], mat: Material) -> str:
     for k, load in enumerate(names):
         if load not in LOADS:
             raise ValueError(f"unknown load {load!r}, expected one of {', '.join(LOADS)}")
+        if load == "platen":
+            out.append(platen(amplitudes[load], mat, rest=k < len(names) - 1))
+            continue
         a = f"{amplitudes[load]:.12g}"
         pick = {
             "point": "variable        dist atom (abs(x-v_xc)+1e3*(1-f_wtop[1]))\n"
@@ -337,3 +347,33 @@ group           loaded delete
             + "variable        dfx delete\nvariable        dfy delete\n"
             + (_relax_and_dump(f"rest-{load}", mat, walls=True) if k < len(names) - 1 else ""))
     return "".join(out)
+
+
+def platen(depth: float, mat: Material, rest: bool) -> str:
+    """Deck lines of the ``platen`` load: the top wall becomes a rigid platen with a stepped
+    profile. A rigid block of width ``PLATEN_WIDTH`` times the box width, centred on the box,
+    its bottom face flush with the top wall, is pushed down through the fixed top wall into the
+    packing by ``depth`` at 1e-6 per step (region ``plat``, its own ``fix wall/gran/region``
+    ``wplat`` with the walls' law and ``contacts``) and held there: a step of that depth in
+    the platen's face (displacement control: the DEM decides the force). The state is relaxed
+    with the platen fixed and dumped as ``platen`` (its ``.walls`` carry ``f_wplat[*]`` after
+    the floor and the top wall); a log line ``PLATEN depth width force_x force_y`` gives the
+    step and the platen's force on the grains. The depth should exceed the grains' overlaps
+    with the wall, so that the grains under the step leave the plane wall. With ``rest`` the
+    block is removed and the packing relaxed again (``rest-platen``)."""
+    steps = round(depth / 1.0e-6)
+    return f"""# load platen: a rigid step of width {PLATEN_WIDTH:g} lx pushed {depth:g} through the top wall
+variable        pd equal 0.0
+variable        pw equal $({PLATEN_WIDTH:g}*lx:%.12g)
+region          plat block $(v_xc-0.5*v_pw:%.12g) $(v_xc+0.5*v_pw:%.12g) $(v_ytop:%.12g) INF INF INF side out move NULL v_pd NULL units box
+fix             wplat all wall/gran/region granular {mat.law} region plat contacts
+compute         wp all reduce sum f_wplat[2] f_wplat[3]
+variable        s0 equal $(step)
+variable        pd equal -{depth / steps:.12g}*(step-v_s0)
+run             {steps}
+variable        pd equal -{depth:.12g}
+""" + _relax_and_dump("platen", mat, walls=True, extra=("wplat",)) + """print           "PLATEN $(-v_pd:%.12g) $(v_pw:%.12g) $(c_wp[1]:%.12g) $(c_wp[2]:%.12g)"
+""" + ("" if not rest else """unfix           wplat
+uncompute       wp
+region          plat delete
+""" + _relax_and_dump("rest-platen", mat, walls=True))

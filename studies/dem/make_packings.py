@@ -45,8 +45,11 @@ KINDS = {
     "walled-shear": (True, 0.10),
 }
 #: load size: a fraction of the top wall's force P L (point, patch, traction; L the width of
-#: the jammed box at area fraction 0.8) or of P per grain (wave)
-LOAD_SIZE = {"point": 0.02, "patch": 0.05, "traction": 0.03, "wave": 0.3}
+#: the jammed box at area fraction 0.8), of P per grain (wave), or the depth of the platen's
+#: step in mean diameters (platen)
+LOAD_SIZE = {"point": 0.02, "patch": 0.05, "traction": 0.03, "wave": 0.3, "platen": 0.01}
+#: wall fixes whose surface has a profile (their contact points move with the grains)
+PROFILED = ("f_wplat",)
 
 
 def lammps_seed(seed: int) -> int:
@@ -83,7 +86,8 @@ def run_deck(lmp: str, folder: Path, name: str, text: str) -> tuple[list[str], f
             err = [s for s in log.splitlines() if "ERROR" in s] or [proc.stderr[-500:]]
             raise RuntimeError(f"{deck}: LAMMPS failed: {err[0]}")
         sec_file.write_text(f"{seconds:.1f}\n")
-    keep = [s for s in log_file.read_text().splitlines() if s.startswith(("STATE ", "WALL "))]
+    keep = [s for s in log_file.read_text().splitlines()
+            if s.startswith(("STATE ", "WALL ", "PLATEN "))]
     return keep, seconds
 
 
@@ -114,7 +118,8 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     s = lammps_seed(seed)
     area = np.pi / 4 * n * mat.mean_d2
     width = (area / 0.80) ** 0.5                  # the load scale: about the jammed width
-    amps = {ld: LOAD_SIZE[ld] * PRESSURE * (width if ld != "wave" else 1.0) for ld in loads}
+    scale = {"wave": PRESSURE, "platen": 1.0}
+    amps = {ld: LOAD_SIZE[ld] * scale.get(ld, PRESSURE * width) for ld in loads}
     deck = (decks.walled(n, s, PRESSURE, param, mat, decks.loads(loads, amps, mat)) if walls
             else decks.periodic(n, s, PRESSURE, param, mat))
     if kind == "periodic-shear":
@@ -129,15 +134,20 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     ref = "base"
     for load in loads if walls else []:
         states[load]["amplitude"] = amps[load]
+        applied = folder / f"{load}.load"
         facts[load] = dump_files.grain_facts(folder / f"{load}.atoms",
                                              folder / f"{load}.contacts",
-                                             folder / f"{load}.walls", folder / f"{load}.load")
+                                             folder / f"{load}.walls",
+                                             applied if applied.exists() else None)
         dump_files.response_contacts(folder / f"{ref}.contacts", folder / f"{load}.contacts",
                                      folder / f"response-{load}.contacts",
                                      folder / "base.contacts")
         dump_files.response_walls(folder / f"{ref}.walls", folder / f"{load}.walls",
                                   folder / f"response-{load}.walls", folder / "base.walls",
-                                  folder / "base.atoms")
+                                  folder / "base.atoms", PROFILED,
+                                  (folder / f"{ref}.atoms", folder / f"{load}.atoms"))
+        if load == "platen":
+            states[load] |= platen_numbers(lines)
         states[load]["reference"] = ref
         states[load]["reference_shift_max"] = dump_files.max_shift(folder / "base.atoms",
                                                                    folder / f"{ref}.atoms")
@@ -149,6 +159,13 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     tmp.write_text(json.dumps(summary, indent=1) + "\n")
     tmp.replace(folder / "summary.json")
     return summary
+
+
+def platen_numbers(lines: list[str]) -> dict:
+    """The platen's step (depth, width) and its force on the grains, from the PLATEN line."""
+    line = next(s for s in lines if s.startswith("PLATEN "))
+    keys = ("platen_depth", "platen_width", "platen_fx", "platen_fy")
+    return dict(zip(keys, (float(v) for v in line.split()[1:]), strict=True))
 
 
 def stored(name: str) -> bool:

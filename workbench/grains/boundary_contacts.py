@@ -239,6 +239,10 @@ def wall_boundary(net: ContactNetwork, system: np.ndarray, tractions: dict[str, 
     for k in np.unique(wk):
         sel = wk == k
         wall = net.packing.walls[k]
+        if wall.profiled:
+            raise LoadingError(f"wall {wall.name!r} has a profile (its contacts do not lie on "
+                               "one line), so it cannot carry a traction by itself; give a "
+                               "domain inside the packing ([domain])")
         nin = np.asarray(wall.normal, float) / np.hypot(*wall.normal)
         tau = np.array([nin[1], -nin[0]])          # domain on the left of the walk
         p0 = np.asarray(wall.point, float)

@@ -71,7 +71,8 @@ class EntryFilter:
 
 def entry_gaps(packing: Packing, box: PeriodicBox | None) -> np.ndarray | None:
     """Gap of every listed entry relative to its radius sum (wall: to the radius); None
-    without radii. A wall entry whose wall is not described gets gap 0 (it cannot be checked)."""
+    without radii. A wall entry whose wall is not described gets gap 0 (it cannot be checked);
+    at a profiled wall the gap is the distance from the centre to the listed contact point."""
     if packing.radii is None:
         return None
     ij, c, r = packing.contacts, packing.centers, packing.radii
@@ -84,6 +85,12 @@ def entry_gaps(packing: Packing, box: PeriodicBox | None) -> np.ndarray | None:
     for k, w in enumerate(packing.walls):
         sel = ij[:, 1] == -1 - k
         if not sel.any():
+            continue
+        if w.profiled:      # the contact point is on the surface: its distance is the gap
+            if packing.contact_points is not None:
+                g = ij[sel, 0]
+                dv = c[g] - packing.contact_points[sel]
+                gaps[sel] = (np.hypot(dv[:, 0], dv[:, 1]) - r[g]) / r[g]
             continue
         wn = np.asarray(w.normal, float)
         wn = wn / np.hypot(*wn)

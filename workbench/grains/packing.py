@@ -18,11 +18,16 @@ from workbench.geometry.periodic import PeriodicBox
 
 @dataclass(frozen=True)
 class Wall:
-    """A straight wall: points r with (r - point)·normal = 0; normal points into the packing."""
+    """A straight wall: points r with (r - point)·normal = 0; normal points into the packing.
+
+    A ``profiled`` wall is a rigid surface that is not one line (a curved or stepped platen):
+    its contacts carry their own points and normals, and ``point``, ``normal`` give only its
+    mean position and facing (for drawing and naming, never for a contact's geometry)."""
 
     name: str
     point: tuple[float, float]
     normal: tuple[float, float]
+    profiled: bool = False
 
 
 @dataclass(frozen=True)
