@@ -20,7 +20,8 @@ is below ``ftol`` times the mean contact force (``fix halt``), and is then dumpe
 * ``<state>.walls`` (walled kinds): a per-atom dump ``id f_wbot[*] f_wtop[*]`` of the two plane
   walls' ``contacts`` arrays (flag, force of the wall on the atom, contact point, radius) of the
   atoms touching a wall;
-* ``<load>.load`` (loaded states): ``id fx fy``, the extra force applied to each loaded grain;
+* ``<load>.load`` (loaded states of the force loads): ``id fx fy``, the extra force applied to
+  each loaded grain; the ``platen`` load instead adds its block's wall fix to ``.walls``;
 * a line ``STATE <state> <THERMO numbers>`` in the log, which the driver parses.
 """
 
@@ -301,7 +302,8 @@ def loads(names: list[str], amplitudes: dict[str, float], mat: Material) -> str:
     * ``point``: the amplitude downwards on the one top grain nearest the middle of the box;
     * ``patch``: the amplitude downwards shared equally by the top grains with |x - x_c| < 2;
     * ``traction``: the amplitude along +x shared equally by the same patch of grains;
-    * ``wave``: a vertical force ``amplitude cos(2 pi (x - x_c) / L)`` on every top grain."""
+    * ``wave``: a vertical force ``amplitude cos(2 pi (x - x_c) / L)`` on every top grain;
+    * ``platen``: a rigid step pushed ``amplitude`` down through the top wall (``platen``)."""
     out = ["variable        xc equal (xlo+xhi)/2\n"]
     for k, load in enumerate(names):
         if load not in LOADS:

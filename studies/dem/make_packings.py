@@ -1,7 +1,7 @@
 """Make the DEM ensemble: static frictional disk packings and their responses to extra loads.
 
     python studies/dem/make_packings.py OUT [--kinds K,K] [--seeds 1-10] [--n 2000] [--prune]
-        [--loads point,patch,traction,wave] [--jobs 2] [--lmp PATH]
+        [--loads point,patch,traction,wave,platen] [--jobs 2] [--lmp PATH]
 
 Each packing goes to ``OUT/<kind>/seed-<s>/``: the LAMMPS input it ran (``in.base``; one run
 makes the base state and, walled, every load), the relaxed states (``<state>.atoms``,
@@ -13,6 +13,9 @@ pressure tensor, wall forces), the wall-clock and CPU seconds of the run, and fa
 from the files with numpy (grains, area fraction, z, force balance per grain, tensile normal
 forces). Kinds (``KINDS``): ``periodic-iso``, ``periodic-biaxial``,
 ``walled-iso``, ``walled-shear``; the loads act on the walled kinds only (they need a top wall).
+The ``platen`` load is a rigid stepped platen (``lammps_inputs.platen``): its block is a wall
+fix of its own, ``f_wplat`` in the ``.walls`` dumps, whose contact points the response moves
+with their grains (``PROFILED``); its step and force are in the summary (``platen_*``).
 A packing whose ``summary.json`` exists is skipped (delete the folder to redo it).
 """
 

@@ -30,7 +30,8 @@ import dump_files  # noqa: E402
 import make_packings  # noqa: E402
 
 KINDS = list(make_packings.KINDS)
-LOADS = ["point", "patch", "traction", "wave"]
+LOADS = ["point", "patch", "traction", "wave"]       # extra forces on the top grains
+PLATEN = "platen"                                    # a rigid platen with a stepped profile
 COLUMNS = {"id1": "id1", "id2": "id2", "fx": ["fnx", "ftx"], "fy": ["fny", "fty"]}
 
 
@@ -41,7 +42,8 @@ def stored(kind: str) -> Path:
 def check_state(folder: Path, state: str, walled: bool) -> dict:
     """The facts of one relaxed state, asserted; returned for comparisons."""
     walls = folder / f"{state}.walls" if walled else None
-    load = folder / f"{state}.load" if state != "base" else None
+    load = folder / f"{state}.load" if (folder / f"{state}.load").exists() else None
+    assert (load is None) == (state in ("base", PLATEN))
     f = dump_files.grain_facts(folder / f"{state}.atoms", folder / f"{state}.contacts",
                                walls, load)
     assert f["grains"] == 2000
@@ -125,6 +127,82 @@ def test_stored_response_is_balanced_by_the_walls(kind, load):
     assert np.allclose(dwall, -applied, atol=1e-4 * base_force)
 
 
+def platen_forces(walls: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The platen's resultant force on the grains and the sum of the plane walls' forces."""
+    _, w, _ = dump_files.read_dump(walls)
+    on = w["f_wplat[1]"] != 0
+    platen = np.array([w["f_wplat[2]"][on].sum(), w["f_wplat[3]"][on].sum()])
+    plane = np.array([sum(w[f"{fx}[{k}]"].sum() for fx in ("f_wbot", "f_wtop")) for k in (2, 3)])
+    return platen, plane
+
+
+@pytest.mark.parametrize("kind", [k for k in KINDS if make_packings.KINDS[k][0]])
+def test_stored_platen_response_is_balanced(kind):
+    """The platen's response balances every grain with pair and wall forces alone (no applied
+    force), so the platen's resultant on the grains is taken up by the plane walls: their
+    changes sum to minus it. It is LAMMPS's own sum of the platen's forces, it pushes down,
+    and the project's importer reads every platen contact as a profiled-wall contact."""
+    folder = stored(kind)
+    summary = json.loads((folder / "summary.json").read_text())
+    st = summary["states"][PLATEN]
+    base_force = summary["facts"]["base"]["mean_force"]
+    f = dump_files.grain_facts(folder / "base.atoms", folder / "response-platen.contacts",
+                               folder / "response-platen.walls")
+    assert f["balance_max"] * f["mean_force"] < 1e-5 * base_force, f
+    platen, plane = platen_forces(folder / "response-platen.walls")
+    np.testing.assert_allclose(platen, [st["platen_fx"], st["platen_fy"]], rtol=1e-6,
+                               atol=1e-6 * base_force)    # the reference has no platen
+    assert platen[1] < -base_force and abs(platen[0]) < 0.1 * abs(platen[1])
+    np.testing.assert_allclose(plane, -platen, atol=1e-4 * base_force)
+    assert st["platen_depth"] == summary["states"][PLATEN]["amplitude"]
+    src = LammpsDumpSource()
+    params = {"atoms": "base.atoms", "contacts": "response-platen.contacts", "mu": 0.5,
+              "walls": "response-platen.walls", "columns": COLUMNS,
+              "profiled_walls": ["wplat"]}
+    p = src.load(src.Params.model_validate(params), Context(folder))
+    k = next(i for i, w in enumerate(p.walls) if w.profiled)
+    on = p.contacts[:, 1] == -1 - k
+    _, w, _ = dump_files.read_dump(folder / "response-platen.walls")
+    assert on.sum() == (w["f_wplat[1]"] != 0).sum() > 3
+    np.testing.assert_allclose(p.forces[on].sum(0), platen, rtol=1e-6)
+
+
+def assert_step_carries_its_grains(folder: Path) -> None:
+    """In the loaded state the grains under the platen's step touch the step, not the plane
+    top wall, and the loaded grains balance with the platen (grain_facts, check_state)."""
+    summary = json.loads((folder / "summary.json").read_text())
+    st = summary["states"][PLATEN]
+    _, w, bounds = dump_files.read_dump(folder / "platen.walls")
+    xc = sum(bounds[0]) / 2
+    top = w["f_wtop[1]"] != 0
+    assert not np.any(np.abs(w["f_wtop[5]"][top] - xc) < st["platen_width"] / 2)
+    assert (w["f_wplat[1]"] != 0).sum() > 3
+
+
+@pytest.mark.slow
+def test_platen_case_compares_with_intervals():
+    """cases/dem-walled-iso-platen.toml: the stored platen response read with its profiled
+    wall, the grains balanced by the forces from the file, and every baseline's skill reported
+    with its 95 % interval."""
+    from workbench import load_case, run_case
+
+    cases = STUDY.parents[1] / "cases"
+    res = run_case(load_case(cases / "dem-walled-iso-platen.toml"), write=False)
+    assert res.ok, res.error
+    rep = res.report()
+    assert "fix wplat (profiled)" in rep["packing"]["walls"]
+    assert rep["discrete"]["method"] == "from file"
+    c = rep["comparison"]
+    print("platen comparison:", c["sigma_l2_rel"],
+          {n: (b["skill"]["sigma_l2_rel"], b["skill"]["ci95"]["sigma_l2_rel"])
+           for n, b in c["baselines"].items()})
+    for b in c["baselines"].values():
+        s = b["skill"]
+        lo, hi = s["ci95"]["sigma_l2_rel"]
+        assert lo <= s["sigma_l2_rel"] <= hi and lo < hi
+        assert s["resolved"] == ("beats" if lo > 0 else "loses" if hi < 0 else "not resolved")
+
+
 @pytest.mark.slow
 def test_regenerate_one_packing_of_each_kind(tmp_path):
     """LAMMPS re-makes seed 1 of every kind with every load (studies/dem/README.md gives the
@@ -134,9 +212,11 @@ def test_regenerate_one_packing_of_each_kind(tmp_path):
     for kind in KINDS:
         walled = make_packings.KINDS[kind][0]
         new, old = tmp_path / kind / "seed-1", stored(kind)
-        states = ["base", *(LOADS if walled else [])]
+        states = ["base", *(LOADS + [PLATEN] if walled else [])]
         for state in states:
             check_state(new, state, walled)
+        if walled:
+            assert_step_carries_its_grains(new)
         for name in sorted(p.name for p in old.iterdir() if p.suffix != ".json"):
             _, a, _ = dump_files.read_dump(new / name)
             _, b, _ = dump_files.read_dump(old / name)
