@@ -201,6 +201,14 @@ def test_platen_case_compares_with_intervals():
         lo, hi = s["ci95"]["sigma_l2_rel"]
         assert lo <= s["sigma_l2_rel"] <= hi and lo < hi
         assert s["resolved"] == ("beats" if lo > 0 else "loses" if hi < 0 else "not resolved")
+    # the numbers studies/dem/README.md states: the theory beats the uniform stress, and not
+    # the isotropic or mean-fabric baselines
+    assert c["sigma_l2_rel"] == pytest.approx(0.179, abs=0.002)
+    b = c["baselines"]
+    assert b["uniform"]["skill"]["sigma_l2_rel"] == pytest.approx(0.73, abs=0.005)
+    assert b["uniform"]["skill"]["resolved"] == "beats"
+    assert b["isotropic"]["skill"]["resolved"] == b["mean_fabric"]["skill"]["resolved"] \
+        == "not resolved"
 
 
 @pytest.mark.slow
