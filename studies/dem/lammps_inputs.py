@@ -19,7 +19,7 @@ is below ``ftol`` times the mean contact force (``fix halt``), and is then dumpe
   fnx fny ftx fty``: the normal and the tangential force on atom id1 from atom id2;
 * ``<state>.walls`` (walled kinds): a per-atom dump ``id f_wbot[*] f_wtop[*]`` of the two plane
   walls' ``contacts`` arrays (flag, force of the wall on the atom, contact point, radius) of the
-  atoms touching a wall;
+  atoms touching a wall, then ``f_wplat[*]`` of the platen's block in the ``platen`` state;
 * ``<load>.load`` (loaded states of the force loads): ``id fx fy``, the extra force applied to
   each loaded grain; the ``platen`` load instead adds its block's wall fix to ``.walls``;
 * a line ``STATE <state> <THERMO numbers>`` in the log, which the driver parses.
