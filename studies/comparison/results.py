@@ -26,8 +26,9 @@ HERE = Path(__file__).resolve().parent
 #: packing, the dense LP packings and the synthetic network
 CASES = ("dem-periodic-iso", "dem-periodic-biaxial", "dem-periodic-shear", "dem-walled-iso",
          "dem-walled-iso-point", "dem-walled-iso-patch", "dem-walled-iso-traction",
-         "dem-walled-iso-wave", "dem-walled-shear", "discrete-dem", "discrete-dense", "discrete-uniaxial",
-         "discrete-dense-point-load", "discrete-point-load", "discrete-windows-synthetic")
+         "dem-walled-iso-wave", "dem-walled-iso-platen", "dem-walled-shear", "discrete-dem",
+         "discrete-dense", "discrete-uniaxial", "discrete-dense-point-load",
+         "discrete-point-load", "discrete-windows-synthetic")
 BASES = ("uniform", "isotropic", "mean_fabric")
 SWEEP = ROOT / "cases" / "sweeps" / "grains-vs-continuum.sweep.toml"
 
@@ -109,8 +110,9 @@ def ensemble(df, by: str, over: str) -> list[dict]:
         keys = key if isinstance(key, tuple) else (key,)
         row = {a.rsplit(".", 1)[-1]: k if isinstance(k, str) else float(k)
                for a, k in zip(axes, keys, strict=True)}
+        bad = part[part["status"] != "ok"]
         row.update(axes=[a.rsplit(".", 1)[-1] for a in axes], seeds=[str(s) for s in ok[over]],
-                   failed=int(len(part) - len(ok)))
+                   failed=int(len(bad)), failed_seeds=[str(s) for s in bad[over]])
         half = float(student.ppf(0.975, len(ok) - 1)) if len(ok) > 1 else float("inf")
         for col in ENSEMBLE_COLUMNS:
             if col not in ok:

@@ -303,7 +303,11 @@ def loads(names: list[str], amplitudes: dict[str, float], mat: Material) -> str:
     * ``patch``: the amplitude downwards shared equally by the top grains with |x - x_c| < 2;
     * ``traction``: the amplitude along +x shared equally by the same patch of grains;
     * ``wave``: a vertical force ``amplitude cos(2 pi (x - x_c) / L)`` on every top grain;
-    * ``platen``: a rigid step pushed ``amplitude`` down through the top wall (``platen``)."""
+    * ``platen``: a rigid step pushed ``amplitude`` down through the top wall (``platen``).
+
+    A fragile packing can relax away from the fixed top wall once a load is removed; a later
+    force load then has no grain to act on, and the run stops there with a line ``NOLOAD
+    <load> ...`` (the driver records that load and the ones after it as not made)."""
     out = ["variable        xc equal (xlo+xhi)/2\n"]
     for k, load in enumerate(names):
         if load not in LOADS:
@@ -332,6 +336,7 @@ def loads(names: list[str], amplitudes: dict[str, float], mat: Material) -> str:
         out.append(f"""# load {load}
 {pick}group           loaded variable pick
 variable        np equal $(count(loaded))
+if "${{np}} == 0" then "print 'NOLOAD {load} no grain touches the top wall'" "quit 0"
 variable        lfx {style} {fx}
 variable        lfy {style} {fy}
 fix             load loaded addforce v_lfx v_lfy 0.0

@@ -90,7 +90,7 @@ def run_deck(lmp: str, folder: Path, name: str, text: str) -> tuple[list[str], f
             raise RuntimeError(f"{deck}: LAMMPS failed: {err[0]}")
         sec_file.write_text(f"{seconds:.1f}\n")
     keep = [s for s in log_file.read_text().splitlines()
-            if s.startswith(("STATE ", "WALL ", "PLATEN "))]
+            if s.startswith(("STATE ", "WALL ", "PLATEN ", "NOLOAD "))]
     return keep, seconds
 
 
@@ -135,7 +135,12 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     facts = {"base": dump_files.grain_facts(folder / "base.atoms", folder / "base.contacts",
                                             wall_file("base"))}
     ref = "base"
-    for load in loads if walls else []:
+    for k, load in enumerate(loads if walls else []):
+        if load not in states:       # the run stopped before it (lammps_inputs.loads)
+            why = next((" ".join(ln.split()[2:]) for ln in lines
+                        if ln.startswith("NOLOAD ")), "the run stopped before this load")
+            states |= {ld: {"made": False, "why": why, "after": ref} for ld in loads[k:]}
+            break
         states[load]["amplitude"] = amps[load]
         applied = folder / f"{load}.load"
         facts[load] = dump_files.grain_facts(folder / f"{load}.atoms",

@@ -36,13 +36,24 @@ def _module(path: Path, name: str):
     return mod
 
 
+def _not_made(kind: str, state: str, seed: str) -> bool:
+    """Whether LAMMPS could not make this load state (a fragile packing relaxed away from the
+    top wall before it: the packing's summary.json says so)."""
+    if state == "base":
+        return False
+    f = ROOT / "out" / "dem-ensemble" / kind / f"seed-{seed}" / "summary.json"
+    states = json.loads(f.read_text())["states"]
+    return states.get(state.removeprefix("response-"), {}).get("made", True) is False
+
+
 def test_stated_ensembles_are_complete():
-    """Fast: the committed table has both ensembles, ten packings per group, none failed."""
+    """Fast: the committed table has both ensembles with ten packings per group, each one
+    either compared or stated as failed, and each mean skill inside its interval."""
     ens = STATED.get("ensembles", {})
     assert set(ens) == set(SWEEPS), "results.py --ensemble was not run for both sweeps"
-    for name, rows in ens.items():
+    for rows in ens.values():
         for r in rows:
-            assert len(r["seeds"]) >= 10 and r["failed"] == 0, (name, r["axes"])
+            assert len(r["seeds"]) + r["failed"] == 10 and len(r["seeds"]) >= 5, r["axes"]
             lo, hi = r["skill_vs_isotropic_ci95"]
             assert lo <= r["skill_vs_isotropic"][0] <= hi
 
@@ -69,7 +80,10 @@ def test_ensemble_reproduces_its_stated_table(name, tmp_path, monkeypatch):
     assert len(got) == len(stated)
     for g, s in zip(got, stated, strict=True):
         assert [g[a] for a in g["axes"]] == [s[a] for a in s["axes"]]
-        assert g["seeds"] == s["seeds"] and g["failed"] == 0
+        assert g["seeds"] == s["seeds"] and g["failed_seeds"] == s["failed_seeds"]
+        # a packing fails only where LAMMPS could not make its load state
+        assert all(_not_made(g["kind"], g.get("state", "base"), seed)
+                   for seed in g["failed_seeds"]), g["failed_seeds"]
         for col in CHECKED:
             assert g[col][0] == pytest.approx(s[col][0], rel=1e-6, abs=1e-9), (s["axes"], col)
         assert g["per_seed_skill_vs_isotropic"] == pytest.approx(
