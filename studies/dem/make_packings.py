@@ -138,8 +138,9 @@ def make_packing(lmp: str, out: Path, kind: str, seed: int, n: int, loads: list[
     for k, load in enumerate(loads if walls else []):
         if load not in states:       # the run stopped before it (lammps_inputs.loads)
             why = next((" ".join(ln.split()[2:]) for ln in lines
-                        if ln.startswith("NOLOAD ")), "the run stopped before this load")
-            states |= {ld: {"made": False, "why": why, "after": ref} for ld in loads[k:]}
+                        if ln.startswith("NOLOAD ")), "LAMMPS did not reach it")
+            why = f"the run stopped at the {load} load after {ref}: {why}"
+            states |= {ld: {"made": False, "why": why} for ld in loads[k:]}
             break
         states[load]["amplitude"] = amps[load]
         applied = folder / f"{load}.load"
