@@ -214,16 +214,16 @@ def figure(cases: dict[str, dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 3.8), dpi=110)
+    fig, ax = plt.subplots(figsize=(9.5, 4.4), dpi=110)
     names = list(cases)
     for k, b in enumerate(BASES):
         x = np.arange(len(names)) + (k - 1) * 0.22
         v = np.array([cases[n][f"skill_{b}"] for n in names])
         ci = np.array([cases[n][f"skill_{b}_ci95"] for n in names])
         ax.errorbar(x, v, yerr=[v - ci[:, 0], ci[:, 1] - v], fmt="o", ms=4, capsize=3,
-                    label=b.replace("_", " "))
+                    label=f"against {b.replace('_', ' ')}")
     ax.axhline(0, color="k", lw=0.8)
-    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right", fontsize=8)
+    ax.set_xticks(np.arange(len(names)), names, rotation=35, ha="right", fontsize=8)
     ax.set_ylabel("skill = 1 − err(theory)/err(baseline)")
     ax.set_ylim(max(ax.get_ylim()[0], -2.0), min(ax.get_ylim()[1], 1.0))
     ax.legend(fontsize=8)

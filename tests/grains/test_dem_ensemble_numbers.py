@@ -5,7 +5,9 @@ packing already made there is kept: the regeneration of seed 1 byte for byte is 
 tests/grains/test_dem_ensemble.py), then both ensemble sweeps run with the stage cache off
 and every mean the page states (errors, skills, the fabric correction's r and slope, per kind
 and load) must be the stated one, each packing's skill against isotropic elasticity too,
-against the committed ``studies/comparison/results.json`` (``results.py --ensemble``).
+against the committed ``studies/comparison/results.json`` (``results.py --ensemble``). A
+packing may be missing from a group only where LAMMPS could not make that load state (the
+sweep's ``exclude``; its summary.json says why).
 About an hour of CPU on a fresh clone (the LAMMPS runs), a few minutes once they exist.
 """
 
@@ -47,13 +49,13 @@ def _not_made(kind: str, state: str, seed: str) -> bool:
 
 
 def test_stated_ensembles_are_complete():
-    """Fast: the committed table has both ensembles with ten packings per group, each one
-    either compared or stated as failed, and each mean skill inside its interval."""
+    """Fast: the committed table has both ensembles, at least nine of the ten packings in
+    each group compared and none failed, and each mean skill inside its interval."""
     ens = STATED.get("ensembles", {})
     assert set(ens) == set(SWEEPS), "results.py --ensemble was not run for both sweeps"
     for rows in ens.values():
         for r in rows:
-            assert len(r["seeds"]) + r["failed"] == 10 and len(r["seeds"]) >= 5, r["axes"]
+            assert r["failed"] == 0 and len(r["seeds"]) >= 9, [r[a] for a in r["axes"]]
             lo, hi = r["skill_vs_isotropic_ci95"]
             assert lo <= r["skill_vs_isotropic"][0] <= hi
 
@@ -80,10 +82,11 @@ def test_ensemble_reproduces_its_stated_table(name, tmp_path, monkeypatch):
     assert len(got) == len(stated)
     for g, s in zip(got, stated, strict=True):
         assert [g[a] for a in g["axes"]] == [s[a] for a in s["axes"]]
-        assert g["seeds"] == s["seeds"] and g["failed_seeds"] == s["failed_seeds"]
-        # a packing fails only where LAMMPS could not make its load state
-        assert all(_not_made(g["kind"], g.get("state", "base"), seed)
-                   for seed in g["failed_seeds"]), g["failed_seeds"]
+        assert g["seeds"] == s["seeds"] and g["failed"] == 0
+        # a packing is missing from a group only where LAMMPS could not make its load state
+        missing = sorted(set(map(str, range(1, 11))) - set(g["seeds"]), key=int)
+        assert all(_not_made(g["kind"], g.get("state", "base"), seed) for seed in missing), \
+            (g["kind"], g.get("state"), missing)
         for col in CHECKED:
             assert g[col][0] == pytest.approx(s[col][0], rel=1e-6, abs=1e-9), (s["axes"], col)
         assert g["per_seed_skill_vs_isotropic"] == pytest.approx(

@@ -87,6 +87,19 @@ def test_given_out_is_relative_to_the_working_directory(tmp_path, monkeypatch):
     assert load_sweep(sweep).out_dir == tmp_path / "sub" / "own"
 
 
+def test_exclude_leaves_out_matching_combinations(tmp_path):
+    spec = mms_sweep([0.1, 0.05], [0.1, 0.2, 0.3])
+    h, second = "solver.h", "a"
+    spec["sweep"]["exclude"] = [{h: 0.05, second: [0.2, 0.3]}]
+    sw = load_sweep(spec, out=tmp_path)
+    got = sorted((c.axes[h], c.axes[second]) for c in sw.cases)
+    assert got == [(0.05, 0.1), (0.1, 0.1), (0.1, 0.2), (0.1, 0.3)]
+    for bad, match in (({"nope": 1}, "not an axis"), ({h: 0.7}, "not a value of that axis")):
+        spec["sweep"]["exclude"] = [bad]
+        with pytest.raises(CaseError, match=match):
+            load_sweep(spec, out=tmp_path)
+
+
 def test_every_case_is_validated_before_any_runs(tmp_path):
     bad = mms_sweep([0.1, "fine"], [0.1])
     with pytest.raises(CaseError, match=r"case h-fine_a-0\.1.*\[solver\] h"):

@@ -52,6 +52,9 @@ class SweepSettings(Section):
     #: an axis (the packing seed, say) to average over: spread.csv holds the mean and
     #: standard deviation of every number over it, per value of the other axes
     spread: str | None = None
+    #: combinations left out of the product: each table names axes and a value (or a list of
+    #: values) of each; a case matching every key of one table is not made
+    exclude: list[dict[str, Any]] = Field(default_factory=list)
 
 
 SETTINGS = set(SweepSettings.model_fields)
@@ -223,6 +226,25 @@ def _expand(axes: dict[str, list], mode: str, src: str) -> list[dict[str, Any]]:
     return [dict(zip(names, c, strict=True)) for c in combos]
 
 
+def _excluder(exclude: list[dict[str, Any]], axes: dict[str, list], src: str):
+    """A predicate for the ``exclude`` tables: every key an axis, every value one of its."""
+    rules = []
+    for k, table in enumerate(exclude):
+        rule = {}
+        for axis, want in table.items():
+            if axis not in axes:
+                raise CaseError(f"exclude names {axis!r}, not an axis of this sweep (axes: "
+                                f"{', '.join(axes)})", file=src, key=f"sweep.exclude.{k}")
+            want = want if isinstance(want, list) else [want]
+            odd = [w for w in want if w not in axes[axis]]
+            if odd:
+                raise CaseError(f"exclude gives {axis} = {odd[0]!r}, not a value of that axis",
+                                file=src, key=f"sweep.exclude.{k}.{axis}")
+            rule[axis] = want
+        rules.append(rule)
+    return lambda values: any(all(values[a] in w for a, w in r.items()) for r in rules)
+
+
 def input_hash(raw: dict, base_dir: Path) -> str:
     """The hash a stored result must match to be reused (case content, files by bytes, and
     the source of the core and the built-in plugins: a record of older code is re-run)."""
@@ -297,7 +319,10 @@ def load_sweep(data: str | Path | dict, *, out: str | Path | None = None,
     formats = base_raw.get("output", {}).get("formats", ["json"])
     cases = []
     seen: set[str] = set()
+    excluded = _excluder(settings.exclude, axes, src)
     for values in _expand(axes, mode, src):
+        if excluded(values):
+            continue
         case_id = _slug(values)
         if case_id in seen:
             raise CaseError(f"two cases would share the folder {case_id!r}: repeated axis "
