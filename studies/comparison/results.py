@@ -260,7 +260,7 @@ def ensemble_figure(ensembles: dict[str, list[dict]], path: Path) -> None:
     ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
     ax.set_ylabel("skill = 1 − err(theory)/err(baseline)")
     ax.legend(fontsize=7)
-    ax.set_title("DEM ensembles (10 LAMMPS packings per group): theory against grains",
+    ax.set_title("DEM ensembles of LAMMPS packings (9 or 10 per group): theory against grains",
                  fontsize=9)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
