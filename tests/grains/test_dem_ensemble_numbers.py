@@ -18,6 +18,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -67,8 +68,8 @@ def test_ensemble_reproduces_its_stated_table(name, tmp_path, monkeypatch):
     monkeypatch.setenv("STRESSGEO_CACHE_DIR", str(tmp_path / "cache"))
     sys.path.insert(0, str(ROOT / "studies" / "dem"))
     make = _module(ROOT / "studies" / "dem" / "make_packings.py", "make_packings_script")
-    kinds = "periodic-iso,periodic-biaxial" if name == "dem-periodic" else \
-        "walled-iso,walled-shear"
+    walled = name == "dem-walled"
+    kinds = ",".join(k for k, (w, _) in make.KINDS.items() if w == walled)
     assert make.main([str(ROOT / "out" / "dem-ensemble"), "--kinds", kinds,
                       "--seeds", "1-10"]) == 0
 
@@ -89,5 +90,5 @@ def test_ensemble_reproduces_its_stated_table(name, tmp_path, monkeypatch):
             (g["kind"], g.get("state"), missing)
         for col in CHECKED:
             assert g[col][0] == pytest.approx(s[col][0], rel=1e-6, abs=1e-9), (s["axes"], col)
-        assert g["per_seed_skill_vs_isotropic"] == pytest.approx(
-            s["per_seed_skill_vs_isotropic"], rel=1e-6, abs=1e-9)
+        assert np.ravel(g["per_seed_skill_vs_isotropic"]) == pytest.approx(
+            np.ravel(s["per_seed_skill_vs_isotropic"]), rel=1e-6, abs=1e-9)
