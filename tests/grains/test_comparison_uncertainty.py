@@ -131,6 +131,7 @@ def test_annotate_puts_intervals_beside_every_error_and_skill():
 
     grains = np.tile([1.0, 0.5, 0.0], (len(pts), 1)) + field(1.0)
     theory, far, near = grains + field(0.5), grains + field(2.0), grains + field(0.1)
+    alike = grains + field(0.5)                # as far off as the theory: not resolved
     inner = np.hypot(*(pts - 15.0).T) < 8
     bands = [({"from_widths": 0.0, "to_widths": 4.0}, ~inner),
              ({"from_widths": 4.0, "to_widths": None}, inner)]
@@ -153,8 +154,15 @@ def test_annotate_puts_intervals_beside_every_error_and_skill():
     out = errs(theory)
     out["baselines"] = {"far": {**errs(far), "skill": skill(errs(theory), errs(far))},
                         "mean_fabric": {**errs(near), "skill": skill(errs(theory),
-                                                                     errs(near))}}
-    annotate(out, pts, 1.0, grains, theory, {"far": far, "mean_fabric": near}, bands)
+                                                                     errs(near))},
+                        "alike": {**errs(alike), "skill": skill(errs(theory), errs(alike))}}
+    annotate(out, pts, 1.0, grains, theory, {"far": far, "mean_fabric": near,
+                                             "alike": alike}, bands)
+    same = out["baselines"]["alike"]["skill"]
+    lo, hi = same["ci95"]["sigma_l2_rel"]
+    assert same["resolved"] == "not resolved" and lo < 0 < hi
+    assert f"[{lo:.3f}, {hi:.3f}] contains zero" in same["why"]
+    assert "why" not in out["baselines"]["far"]["skill"]
     assert out["baselines"]["far"]["skill"]["resolved"] == "beats"
     assert out["baselines"]["mean_fabric"]["skill"]["resolved"] == "loses"
     lo, hi = out["ci95"]["sigma_l2_rel"]

@@ -205,6 +205,12 @@ def annotate(out: dict, points: np.ndarray, width: float, grains: np.ndarray,
         reps = [_skill_reps(t, b) for t, b in zip(e_t, e_b, strict=True)]
         put(sk, reps)
         sk["resolved"] = resolved(sk[ci_key]["sigma_l2_rel"])
+        if sk["resolved"] == "not resolved":
+            lo, hi = sk[ci_key]["sigma_l2_rel"]
+            sk["why"] = (f"its {100 * level:.0f} % interval [{lo:.3f}, {hi:.3f}] contains zero "
+                         f"({boot.blocks} bootstrap blocks of {block_widths:.2g} kernel "
+                         "widths); it covers the noise within this packing, not the spread "
+                         "between packings, which an ensemble of packings measures")
         for row in sk["by_distance_from_boundary"]:
             row["resolved"] = resolved(row[ci_key]["sigma_l2_rel"])
     if "mean_fabric" in baselines:
