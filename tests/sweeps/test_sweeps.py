@@ -119,6 +119,11 @@ def test_cli_bad_sweep_file_exits_2(tmp_path, capsys):
     assert main(["sweep", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "[sweep] \"fabric.M\"" in err and "list of values" in err
+    path.write_text('[sweep]\n"fabric.M" = [3.0]\nexclude = [{ seed = 1 }]\n'
+                    '[domain]\nshape = "rectangle"\n')
+    assert main(["sweep", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "exclude" in err and "'seed', not an axis" in err
 
 
 def test_dask_cluster_table_equals_local_pool(tmp_path):
