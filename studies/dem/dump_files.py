@@ -105,6 +105,12 @@ def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = Non
     out_cols: dict[str, np.ndarray] = {"id": ids}
     rows_b = np.searchsorted(ids, cb["id"].astype(np.int64))
     rows_l = np.searchsorted(ids, cl["id"].astype(np.int64))
+    to = _positions(atoms, ids) if atoms is not None else None   # read once, for every fix
+    if to is not None and set(profiled) & {c.split("[")[0] for c in names}:
+        if state_atoms is None:
+            raise ValueError("profiled wall fixes need the atom dumps of both states")
+        moved = (to - _positions(state_atoms[0], ids), to - _positions(state_atoms[1], ids))
+        lx = np.subtract(*read_dump(atoms)[2][0][::-1])
     for fix in sorted({c.split("[")[0] for c in names}, key=lambda f: names.index(f + "[1]")):
         col = {k: f"{fix}[{k}]" for k in range(1, 9)}
         vb = np.zeros((len(ids), 8))
@@ -117,17 +123,12 @@ def response_walls(base: Path, loaded: Path, out: Path, frame: Path | None = Non
         v = np.where(touch_l[:, None], vl, vb)          # flag, point and radius
         v[:, 0] = (touch_b | touch_l).astype(float)
         v[:, 1:4] = vl[:, 1:4] - vb[:, 1:4]
-        if atoms is not None and fix in profiled:
-            if state_atoms is None:
-                raise ValueError("profiled wall fixes need the atom dumps of both states")
-            to = _positions(atoms, ids)
-            move = np.where(touch_l[:, None], to - _positions(state_atoms[1], ids),
-                            to - _positions(state_atoms[0], ids))
-            lx = np.subtract(*read_dump(atoms)[2][0][::-1])
+        if to is not None and fix in profiled:
+            move = np.where(touch_l[:, None], moved[1], moved[0])
             move[:, 0] -= lx * np.round(move[:, 0] / lx)   # x is periodic
             v[:, 4:6] += np.where((touch_b | touch_l)[:, None], move, 0.0)
-        elif atoms is not None:
-            v[:, 4] = _positions(atoms, ids)[:, 0]
+        elif to is not None:
+            v[:, 4] = to[:, 0]
         for k in range(1, 9):
             out_cols[col[k]] = v[:, k - 1]
     write_dump(out, hb, out_cols, integer=("id",))
