@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench.geometry.periodic import NeighbourSearch
+
 #: FIRE's constants (Guénolé et al. 2020, Table 1), the time step in units of the contact
 #: period for unit stiffness and mass
 DT, DT_MAX, DT_MIN = 0.05, 0.5, 1e-3
@@ -36,9 +38,7 @@ def norms(v: np.ndarray) -> np.ndarray:
 
 def pairs_within(x: np.ndarray, cutoff: float) -> np.ndarray:
     """Index pairs (i < j) closer than ``cutoff``, sorted (a fixed order for the sums)."""
-    from scipy.spatial import cKDTree  # loaded only when a case uses the dense source
-
-    p = cKDTree(x).query_pairs(cutoff, output_type="ndarray").astype(np.int64)
+    p = NeighbourSearch(x).pairs(cutoff)
     if len(p) == 0:
         return p.reshape(0, 2)
     p.sort(axis=1)

@@ -112,17 +112,12 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _overlapping(x, r):
-    """Overlapping pairs (sorted), their branch vectors, distances and overlaps."""
-    p = pairs_within(x, 2 * float(r.max()))
-    dv, dist, ov = overlaps(x, r, p)
-    keep = ov > 0
-    return p[keep], dv[keep], dist[keep], ov[keep]
-
-
 def _geometric_packing(x, r, L, mu):
     """All overlapping pairs and wall contacts as a Packing (no forces)."""
-    p, dv, dist, ov = _overlapping(x, r)
+    p = pairs_within(x, 2 * float(r.max()))
+    dv, dist, ov = overlaps(x, r, p)
+    keep = ov > 0                                   # the overlapping pairs are the contacts
+    p, dv, dist, ov = p[keep], dv[keep], dist[keep], ov[keep]
     n = dv / dist[:, None]
     cp = x[p[:, 0]] + (r[p[:, 0]] - 0.5 * ov)[:, None] * n
     walls = (Wall("bottom", (0.0, 0.0), (0.0, 1.0)), Wall("top", (0.0, float(L[1])), (0.0, -1.0)),
@@ -138,7 +133,7 @@ def _geometric_packing(x, r, L, mu):
     return Packing(centers=x, radii=r, contacts=np.concatenate(ij),
                    contact_points=np.concatenate(pts), normals=np.concatenate(nrm),
                    box=(0.0, 0.0, float(L[0]), float(L[1])), walls=walls, mu=mu,
-                   provenance={"file": "dense"})
+                   provenance={"file": "dense", "mean_overlap": float(ov.mean())})
 
 
 def _fewest_contacts(A, rhs, y: np.ndarray, rounds: int, rng: np.random.Generator,
@@ -284,10 +279,9 @@ def make_dense(p: DenseParams | None = None, **kw) -> Packing:
     used = np.zeros(n, bool)
     used[ij[:, 0]] = True
     used[ij[ij[:, 1] >= 0, 1]] = True
-    ov = _overlapping(x, r)[3]
     prov = {"source": "dense", "params": p.model_dump(), "file": "dense",
             "area_fraction": float(np.pi * (r ** 2).sum() / L.prod()),
-            "mean_overlap": float(ov.mean()), "contacts_geometric": int(net.N_C),
+            "mean_overlap": geo.provenance["mean_overlap"], "contacts_geometric": int(net.N_C),
             "z_geometric": float(net.summary()["z_mean"]),
             "z_force_bearing": float((2 * act.sum() + wact.sum()) / used.sum()),
             "fully_mobilised_contacts": mob, "force_bearing_grains": int(used.sum())}
