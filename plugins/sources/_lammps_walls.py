@@ -97,12 +97,13 @@ def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dic
         p = data[on][:, [col[5], col[6]]]
         inward = c[g] - p
         if fid in profiled:
-            walls.append(_profiled_wall(fid, inward, p, path, first + np.nonzero(on)[0]))
-            dist = np.hypot(inward[:, 0], inward[:, 1])
-            for v, at in ((g, rows_g), (f, forces), (p, points),
-                          (np.full(len(g), len(walls) - 1), wall_of),
-                          (-inward / dist[:, None], normals)):
-                at.append(v)
+            wall, unit = _profiled_wall(fid, inward, p, path, first + np.nonzero(on)[0])
+            walls.append(wall)
+            rows_g.append(g)
+            forces.append(f)
+            points.append(p)
+            wall_of.append(np.full(len(g), len(walls) - 1))
+            normals.append(-unit)
             continue
         axis = np.argmax(np.abs(inward), axis=1)
         side = np.sign(inward[np.arange(len(g)), axis])
@@ -142,8 +143,9 @@ def read_walls(lines: list[str], frames: list[DumpFrame], path: Path, atoms: dic
 
 
 def _profiled_wall(fid: str, inward: np.ndarray, points: np.ndarray, path: Path,
-                   lines: np.ndarray) -> Wall:
-    """The profiled wall of one fix, at its contacts' mean point and mean inward facing."""
+                   lines: np.ndarray) -> tuple[Wall, np.ndarray]:
+    """The profiled wall of one fix, at its contacts' mean point and mean inward facing, and
+    the unit inward vectors (atom centre minus contact point) of its contacts."""
     dist = np.hypot(inward[:, 0], inward[:, 1])
     zero = dist <= 1e-12 * max(float(np.abs(points).max()), 1.0)
     if zero.any():
@@ -151,8 +153,9 @@ def _profiled_wall(fid: str, inward: np.ndarray, points: np.ndarray, path: Path,
                          "centre, so the contact has no normal; expected a point on the "
                          "wall's surface, about a radius from the centre",
                    int(lines[np.argmax(zero)]))
-    mean = (inward / dist[:, None]).mean(axis=0)
+    unit = inward / dist[:, None]
+    mean = unit.mean(axis=0)
     facing = mean / np.hypot(*mean) if np.hypot(*mean) > 1e-9 else np.array([0.0, 1.0])
     at = points.mean(axis=0)
     return Wall(f"fix {fid} (profiled)", (float(at[0]), float(at[1])),
-                (float(facing[0]), float(facing[1])), profiled=True)
+                (float(facing[0]), float(facing[1])), profiled=True), unit

@@ -58,7 +58,9 @@ def contacts_from_geometry(packing: Packing, tolerance: float) -> tuple[np.ndarr
     n = d / dist[:, None]
     points = c[i] + contact_offset(d, r[i], r[j])
     out_pairs, out_pts, out_n = [np.stack([i, j], 1)], [points], [n]
-    for k, w in ((k, w) for k, w in enumerate(packing.walls) if not w.profiled):  # lines only
+    for k, w in enumerate(packing.walls):
+        if w.profiled:      # no line to measure a gap from: only its listed contacts count
+            continue
         wn = np.asarray(w.normal, float)
         wn = wn / np.hypot(*wn)
         h = (c - np.asarray(w.point, float)) @ wn
